@@ -1,0 +1,72 @@
+"""``robolab``: the one command-line entry point, like ``ros2``.
+
+    robolab launch GRAPH [options]   start a graph (see ``robolab launch GRAPH --help``)
+    robolab run NODE [--ros-args …]  run one node
+    robolab bag record|play|info …   rosbag2 tools
+
+Argument errors, unknown graphs, nodes or parameters exit with code 2 and one line naming
+the bad value and listing the valid ones.
+"""
+
+import importlib
+import sys
+
+from robolab_ros.launch import GRAPHS
+from robolab_ros.nodes.registry import NODES, PLANNED_NODES
+
+USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info} ...\n'
+         f'  graphs: {", ".join(GRAPHS)}\n'
+         f'  nodes: {", ".join(NODES)}')
+
+
+def _error(msg):
+    print(f'robolab: error: {msg}', file=sys.stderr)
+    return 2
+
+
+def launch(argv):
+    if not argv or argv[0].startswith('-'):
+        return _error(f'launch needs a GRAPH; valid graphs: {", ".join(GRAPHS)}')
+    graph, rest = argv[0], argv[1:]
+    if graph not in GRAPHS:
+        return _error(f'unknown graph {graph!r}; valid graphs: {", ".join(GRAPHS)}')
+    return importlib.import_module(f'robolab_ros.launch.{graph}').main(rest)
+
+
+def run(argv):
+    if not argv or argv[0].startswith('-'):
+        return _error(f'run needs a NODE; valid nodes: {", ".join(NODES)}')
+    name, rest = argv[0], argv[1:]
+    if name not in NODES:
+        extra = ' (not implemented yet)' if name in PLANNED_NODES else ''
+        return _error(f'unknown node {name!r}{extra}; valid nodes: {", ".join(NODES)}')
+    module, func = NODES[name].split(':')
+    sys.argv = [name] + rest
+    return getattr(importlib.import_module(module), func)()
+
+
+def bag(argv):
+    try:
+        cli = importlib.import_module('robolab_ros.bag.cli')
+    except ImportError:
+        return _error('bag tools are not installed in this build')
+    return cli.main(argv)
+
+
+COMMANDS = {'launch': launch, 'run': run, 'bag': bag}
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ('-h', '--help'):
+        print(USAGE)
+        return 0 if argv else 2
+    cmd, rest = argv[0], argv[1:]
+    if cmd not in COMMANDS:
+        return _error(f'unknown command {cmd!r}; valid commands: {", ".join(COMMANDS)}')
+    code = COMMANDS[cmd](rest)
+    return code if isinstance(code, int) else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

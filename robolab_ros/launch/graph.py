@@ -1,0 +1,138 @@
+"""What a graph is, and how its parameters are resolved: pure logic, tested directly.
+
+A graph entry script (``robolab_ros/launch/manipulator.py``, …) builds a :class:`Graph` that
+lists its nodes; :func:`resolve_parameters` merges ``config/GRAPH.yaml`` with ``--set``
+overrides, checks every node and parameter name against the nodes' ``PARAMETERS`` tables,
+and coerces values to the declared types.
+"""
+
+import importlib
+import os
+import sys
+from dataclasses import dataclass, field
+
+import yaml
+
+from robolab_ros.errors import InputError
+from robolab_ros.nodes.params import ParameterError, validate
+from robolab_ros.nodes.registry import NODES
+
+
+class LaunchError(InputError):
+    """A launch request is invalid (unknown graph, node, parameter, bad value or file)."""
+
+
+@dataclass(frozen=True)
+class GraphNode:
+    """One node of a graph: its registry name and whether it is a plant (sim stand-in)."""
+
+    name: str
+    plant: bool = False
+
+
+@dataclass(frozen=True)
+class Graph:
+    """A named list of nodes, started as separate processes by the launcher."""
+
+    name: str
+    nodes: tuple = field(default_factory=tuple)
+
+    def node_names(self):
+        return [n.name for n in self.nodes]
+
+    def selected(self, plant='sim'):
+        """The nodes to start: ``plant='none'`` leaves the plant nodes out."""
+        return [n for n in self.nodes if plant == 'sim' or not n.plant]
+
+
+def node_module(name):
+    """Module path of node ``name`` (from the registry)."""
+    return NODES[name].split(':')[0]
+
+
+def parameter_table(name):
+    """The ``PARAMETERS`` table of node ``name`` (imports its module)."""
+    return importlib.import_module(node_module(name)).PARAMETERS
+
+
+def config_dir():
+    """``config/`` of a source checkout, else ``<prefix>/share/robolab_ros/config``."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    candidates = [os.path.join(here, '..', '..', 'config'),
+                  os.path.join(sys.prefix, 'share', 'robolab_ros', 'config')]
+    for c in candidates:
+        if os.path.isdir(c):
+            return os.path.normpath(c)
+    raise LaunchError(f'no config directory found; looked in {candidates}')
+
+
+def load_config(path):
+    """Read a ROS 2 parameters file: ``{node: {ros__parameters: {...}}}`` -> {node: {...}}."""
+    if not os.path.isfile(path):
+        raise LaunchError(f'config file {path!r} does not exist')
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f) or {}
+    except yaml.YAMLError as exc:
+        raise LaunchError(f'config file {path!r} is not valid YAML: {exc}') from None
+    if not isinstance(data, dict):
+        raise LaunchError(f'config file {path!r}: top level must map node names to '
+                          f'ros__parameters; got {type(data).__name__}')
+    out = {}
+    for node, body in data.items():
+        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters', {}), dict):
+            raise LaunchError(f'config file {path!r}: node {node!r} must hold a '
+                              f'ros__parameters mapping')
+        out[node] = dict(body.get('ros__parameters') or {})
+    return out
+
+
+def parse_set(item):
+    """Parse ``NODE.PARAM=VALUE`` (VALUE in YAML: ``1``, ``0.5``, ``true``, ``[1, 2]``)."""
+    if '=' not in item or '.' not in item.split('=', 1)[0]:
+        raise LaunchError(f'--set {item!r}: expected NODE.PARAM=VALUE')
+    key, raw = item.split('=', 1)
+    node, param = key.split('.', 1)
+    if not node or not param:
+        raise LaunchError(f'--set {item!r}: expected NODE.PARAM=VALUE')
+    try:
+        value = yaml.safe_load(raw) if raw != '' else ''
+    except yaml.YAMLError:
+        value = raw
+    return node, param, value
+
+
+def resolve_parameters(graph, config, sets=(), tables=None):
+    """Merge ``config`` ({node: {param: value}}) and ``sets`` [(node, param, value)].
+
+    Every node name must belong to ``graph`` and every parameter to the node's table;
+    values are coerced and checked. Returns {node: {param: value}} for all graph nodes.
+    """
+    names = graph.node_names()
+    tables = tables if tables is not None else {n: parameter_table(n) for n in names}
+    merged = {n: {} for n in names}
+    entries = [(n, p, v, 'config') for n, params in config.items() for p, v in params.items()]
+    entries += [(n, p, v, '--set') for n, p, v in sets]
+    for node, param, value, source in entries:
+        if node not in merged:
+            raise LaunchError(f'{source}: unknown node {node!r} in graph {graph.name!r}; '
+                              f'valid nodes: {", ".join(names)}')
+        if param == 'use_sim_time':
+            raise LaunchError(f'{source}: use_sim_time is set by the launcher '
+                              f'(--use-sim-time), not per node')
+        table = tables[node]
+        if param not in table:
+            raise LaunchError(f'{source}: unknown parameter {param!r} of node {node!r}; '
+                              f'valid parameters: {", ".join(sorted(table))}')
+        try:
+            merged[node][param] = validate(param, table[param], value)
+        except ParameterError as exc:
+            raise LaunchError(f'{source}: node {node!r}: {exc}') from None
+    return merged
+
+
+def params_file_text(resolved, use_sim_time):
+    """The ROS 2 parameters file handed to the node processes."""
+    doc = {node: {'ros__parameters': dict(params, use_sim_time=bool(use_sim_time))}
+           for node, params in resolved.items()}
+    return yaml.safe_dump(doc, sort_keys=False)

@@ -1,0 +1,248 @@
+"""Start a graph's nodes as separate OS processes and supervise them.
+
+Behaviour (INTERFACES.md, "Launcher behaviour"):
+
+- one process (and process group) per node, started with the merged parameters file,
+  ``use_sim_time``, the chosen ``ROS_DOMAIN_ID`` and ``OPENBLAS_NUM_THREADS=1``;
+- prints ``started NODE pid=PID`` per node, prefixes every output line with ``[NODE]``;
+- a node that exits unexpectedly is reported as ``NODE exited with code N``; the rest keep
+  running, or with ``--exit-on-failure`` the graph stops and the launcher exits 1;
+- Ctrl-C / SIGTERM stop every process within 5 s (SIGINT, then SIGTERM, then SIGKILL, to
+  each process group); ``--duration S`` ends the run after S seconds of graph time.
+
+Exit code: 0 after a clean run; 1 when ``--exit-on-failure`` stopped the graph; 3 when a node
+exited with a non-zero code during the run (the others kept running); 2 for bad arguments.
+"""
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+from robolab_ros.launch.graph import (LaunchError, config_dir, load_config, node_module,
+                                      params_file_text, parse_set, resolve_parameters)
+
+STOP_SIGINT_WAIT_S = 2.5
+STOP_SIGTERM_WAIT_S = 1.5
+
+
+def build_parser(prog):
+    p = argparse.ArgumentParser(prog=prog, description='Start the graph as separate processes.')
+    p.add_argument('--config', help='parameters file (default: config/GRAPH.yaml)')
+    p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                   help='override one parameter (repeatable)')
+    p.add_argument('--plant', choices=('sim', 'none'), default='sim',
+                   help="'none' leaves the plant out so a real driver can serve its topics")
+    p.add_argument('--record', metavar='BAG', help='record the graph\'s topics to this bag')
+    p.add_argument('--duration', type=float, metavar='S',
+                   help='end the run after S seconds of graph time')
+    p.add_argument('--domain-id', type=int, metavar='N', help='ROS_DOMAIN_ID (wins over env)')
+    p.add_argument('--use-sim-time', choices=('auto', 'true', 'false'), default='auto',
+                   help="'auto': true with the sim plant, false with --plant none")
+    p.add_argument('--exit-on-failure', action='store_true',
+                   help='stop the whole graph and exit 1 when a node exits unexpectedly')
+    return p
+
+
+class _Proc:
+    def __init__(self, name, popen):
+        self.name, self.popen, self.reported = name, popen, False
+
+
+class Launcher:
+    """Runs one graph: ``Launcher(graph, args).run() -> exit code``."""
+
+    def __init__(self, graph, args, out=None):
+        self.graph, self.args = graph, args
+        self.out = out or sys.stdout
+        self._lock = threading.Lock()
+        self._stop_reason = None
+        self.procs = []
+
+    # -- set-up ----------------------------------------------------------------------------
+    def prepare(self):
+        """Resolve parameters and the environment; raises LaunchError on bad input."""
+        a = self.args
+        if a.duration is not None and not a.duration > 0:
+            raise LaunchError(f'--duration {a.duration}: expected a number of seconds > 0')
+        if a.domain_id is not None and not 0 <= a.domain_id <= 232:
+            raise LaunchError(f'--domain-id {a.domain_id}: expected 0..232')
+        cfg_path = a.config or os.path.join(config_dir(), f'{self.graph.name}.yaml')
+        config = load_config(cfg_path)
+        sets = [parse_set(s) for s in a.set]
+        self.params = resolve_parameters(self.graph, config, sets)
+        self.nodes = self.graph.selected(a.plant)
+        self.use_sim_time = (a.plant == 'sim') if a.use_sim_time == 'auto' else \
+            a.use_sim_time == 'true'
+        env = dict(os.environ)
+        if a.domain_id is not None:
+            env['ROS_DOMAIN_ID'] = str(a.domain_id)
+        env.setdefault('ROS_DOMAIN_ID', '0')
+        env['OPENBLAS_NUM_THREADS'] = '1'
+        env['PYTHONUNBUFFERED'] = '1'
+        self.env = env
+        self.tmp = tempfile.mkdtemp(prefix=f'robolab_{self.graph.name}_')
+        self.params_path = os.path.join(self.tmp, 'params.yaml')
+        with open(self.params_path, 'w') as f:
+            f.write(params_file_text({n.name: self.params[n.name] for n in self.nodes},
+                                     self.use_sim_time))
+
+    # -- output ----------------------------------------------------------------------------
+    def say(self, line):
+        with self._lock:
+            print(line, file=self.out, flush=True)
+
+    def _pump(self, proc):
+        for line in proc.popen.stdout:
+            self.say(f'[{proc.name}] {line.rstrip()}')
+
+    # -- processes -------------------------------------------------------------------------
+    def _spawn(self, name, argv):
+        popen = subprocess.Popen(argv, env=self.env, start_new_session=True,
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                 bufsize=1)
+        proc = _Proc(name, popen)
+        self.procs.append(proc)
+        threading.Thread(target=self._pump, args=(proc,), daemon=True).start()
+        self.say(f'started {name} pid={popen.pid}')
+        return proc
+
+    def start(self):
+        if self.args.record:
+            self.recorder = self._spawn('recorder', [
+                sys.executable, '-m', 'robolab_ros.bag', 'record', '-o', self.args.record,
+                '--all'] + (['--use-sim-time'] if self.use_sim_time else []))
+        else:
+            self.recorder = None
+        for node in self.nodes:
+            self._spawn(node.name, [
+                sys.executable, '-m', node_module(node.name), '--ros-args',
+                '-r', f'__node:={node.name}', '--params-file', self.params_path])
+
+    def stop_all(self):
+        """SIGINT, then SIGTERM, then SIGKILL to every process group; nodes before the
+        recorder, so the bag holds the graph's last messages. Within 5 s in all."""
+        nodes = [p for p in self.procs if p is not self.recorder]
+        for group in (nodes, [self.recorder] if self.recorder else []):
+            for sig, wait in ((signal.SIGINT, STOP_SIGINT_WAIT_S),
+                              (signal.SIGTERM, STOP_SIGTERM_WAIT_S), (signal.SIGKILL, 1.0)):
+                alive = [p for p in group if p.popen.poll() is None]
+                if not alive:
+                    break
+                for p in alive:
+                    try:
+                        os.killpg(p.popen.pid, sig)
+                    except ProcessLookupError:
+                        pass
+                deadline = time.monotonic() + wait
+                while time.monotonic() < deadline and any(p.popen.poll() is None for p in alive):
+                    time.sleep(0.02)
+        for p in self.procs:  # also reap anything a node left in its group
+            try:
+                os.killpg(p.popen.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+    # -- main loop -------------------------------------------------------------------------
+    def _on_signal(self, signum, _frame):
+        self._stop_reason = signal.Signals(signum).name
+
+    def run(self):
+        self.prepare()
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        clock = _GraphClock(self.use_sim_time, self.env) if self.args.duration else None
+        failed = False
+        code = 0
+        try:
+            self.start()
+            while self._stop_reason is None:
+                time.sleep(0.05) if clock is None else clock.spin(0.05)
+                for p in self.procs:
+                    rc = p.popen.poll()
+                    if rc is not None and not p.reported:
+                        p.reported = True
+                        self.say(f'{p.name} exited with code {rc}')
+                        if rc != 0:
+                            failed = True
+                        if self.args.exit_on_failure and rc != 0:
+                            self._stop_reason = 'failure'
+                if all(p.reported for p in self.procs):
+                    self._stop_reason = self._stop_reason or 'all exited'
+                if clock is not None and clock.elapsed() >= self.args.duration:
+                    self._stop_reason = self._stop_reason or 'duration'
+            self.say(f'stopping ({self._stop_reason})')
+        finally:
+            self.stop_all()
+            if clock is not None:
+                clock.close()
+            for s, h in old.items():
+                signal.signal(s, h)
+        for p in self.procs:
+            if not p.reported:
+                p.reported = True
+                self.say(f'{p.name} stopped with code {p.popen.returncode}')
+        if self._stop_reason == 'failure':
+            code = 1
+        elif failed:
+            code = 3
+        return code
+
+
+class _GraphClock:
+    """Elapsed graph time: /clock seconds since the first one (sim time), else wall time."""
+
+    def __init__(self, use_sim_time, env):
+        self.use_sim_time = use_sim_time
+        self.t0_wall = time.monotonic()
+        self.first = self.last = None
+        if not use_sim_time:
+            return
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from robolab_ros.nodes.runtime import make_executor
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=int(env['ROS_DOMAIN_ID']))
+        self.node = rclpy.create_node('robolab_launcher', context=self.ctx)
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.node.create_subscription(Clock, '/clock', self._on_clock, qos)
+        self.executor = make_executor(self.ctx)
+        self.executor.add_node(self.node)
+
+    def _on_clock(self, msg):
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if self.first is None:
+            self.first = t
+        self.last = t
+
+    def spin(self, timeout):
+        if self.use_sim_time:
+            self.executor.spin_once(timeout_sec=timeout)
+        else:
+            time.sleep(timeout)
+
+    def elapsed(self):
+        if not self.use_sim_time:
+            return time.monotonic() - self.t0_wall
+        return 0.0 if self.first is None else self.last - self.first
+
+    def close(self):
+        if self.use_sim_time:
+            self.node.destroy_node()
+            self.ctx.try_shutdown()
+
+
+def launch_main(graph, argv=None, prog=None):
+    """Entry of a graph script: parse ``argv``, run the graph, return the exit code."""
+    parser = build_parser(prog or f'robolab launch {graph.name}')
+    args = parser.parse_args(argv)
+    try:
+        return Launcher(graph, args).run()
+    except LaunchError as exc:
+        print(f'{parser.prog}: error: {exc}', file=sys.stderr)
+        return 2

@@ -1,0 +1,70 @@
+"""The one place that decides how every node spins (DESIGN.md, "Facts measured").
+
+EventsExecutor measured best here (p50 0.27 ms vs 0.34 ms, 4-5x less CPU than
+SingleThreadedExecutor), but in this rclpy build its ``spin()`` with no timeout busy-loops,
+runs no callbacks and ignores SIGTERM; ``spin_once(timeout_sec=...)`` in a loop works. Change
+the executor here and every node follows.
+"""
+
+import signal
+import sys
+
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, ParameterException
+from rclpy.executors import ExternalShutdownException
+
+from robolab_ros.errors import InputError
+
+try:
+    from rclpy.experimental import EventsExecutor as _Executor
+except ImportError:  # pragma: no cover - older rclpy
+    from rclpy.executors import SingleThreadedExecutor as _Executor
+
+SPIN_TIMEOUT_S = 0.1
+
+
+def make_executor(context=None):
+    """A new executor of the measured-best kind."""
+    return _Executor(context=context) if context is not None else _Executor()
+
+
+def spin(node, executor=None):
+    """Spin ``node`` until shutdown, with the EventsExecutor timeout trap handled."""
+    executor = executor or make_executor(node.context)
+    executor.add_node(node)
+    while rclpy.ok(context=node.context):
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+
+
+def run_node(node_factory, args=None, spin_fn=spin):
+    """``main`` of every node, as on Jazzy (demo_nodes_py ``talker.py``).
+
+    ``spin_fn(node)`` runs until shutdown (default :func:`spin`; a plant passes its own
+    stepping loop). SIGTERM is turned into a clean shutdown. A parameter that fails validation stops the
+    node with one line and exit code 2. A callback exception propagates and the process exits
+    non-zero, never 0.
+    """
+    rclpy.init(args=args)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        spin_fn(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (InputError, ParameterException, InvalidParameterTypeException) as exc:
+        print(f'{getattr(node_factory, "__name__", "node")}: {exc}', file=sys.stderr, flush=True)
+        code = 2
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main_exit(code):
+    """Exit the process with ``code`` (console_scripts entry points call this)."""
+    sys.exit(code)

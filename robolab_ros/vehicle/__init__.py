@@ -1,0 +1,1 @@
+"""robolab_ros.vehicle."""

@@ -1,0 +1,1 @@
+"""PyBullet plants: the only place pybullet is imported."""

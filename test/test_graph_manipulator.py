@@ -1,0 +1,175 @@
+"""The manipulator graph over real DDS: plant and controller as separate processes.
+
+Each test runs on its own ROS domain (localhost discovery only), starts the graph with the
+project's own launcher, talks to it from an in-test rclpy participant, and stops every
+process it started by process group.
+"""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from probe import Launched, Probe
+from robolab_ros.robots import IIWA_JOINTS
+from support import reserve_domain_id, ros_env, start, stop, wait_for
+
+GOAL = [0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5]
+START = [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]   # config/manipulator.yaml initial_positions
+
+
+def stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is not alive
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().split()[2] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+@pytest.fixture
+def graph():
+    """Start ``robolab launch manipulator`` with extra args; yields (launched, probe)."""
+    made = []
+
+    def make(*args):
+        d = reserve_domain_id()
+        probe = Probe(d)
+        probe.record(JointState, '/joint_states')
+        launched = Launched(['manipulator', '--domain-id', str(d), *args], ros_env(d))
+        made.append((launched, probe))
+        assert wait_for(lambda: len(probe.messages('/joint_states')) > 10, 60), \
+            launched.output()
+        return launched, probe
+
+    yield make
+    for launched, probe in made:
+        launched.interrupt()
+        launched.kill()
+        probe.close()
+
+
+def test_joint_states_contract(graph):
+    launched, probe = graph()
+    probe.record(Clock, '/clock', best_effort=True)
+    probe.clear('/joint_states')
+    assert wait_for(lambda: len(probe.messages('/joint_states')) >= 1000, 60)
+    msgs = probe.messages('/joint_states')
+    for m in msgs:
+        assert list(m.name) == list(IIWA_JOINTS)
+        assert len(m.position) == len(m.velocity) == len(m.effort) == 7
+    t = np.array([stamp(m) for m in msgs])
+    assert np.all(np.diff(t) > 0), 'stamps must strictly increase'
+    # 500 Hz of sim time: the plant publishes every 2nd 1 ms physics step.
+    rate = (len(t) - 1) / (t[-1] - t[0])
+    assert rate == pytest.approx(500.0, rel=0.01)
+    np.testing.assert_allclose(np.diff(t), 0.002, atol=1e-6)
+    assert probe.messages('/clock'), 'the plant publishes /clock'
+
+
+def _reach(probe, goal, timeout):
+    pub = probe.publisher(JointState, '/goal_joints')
+    assert probe.wait_subscribers(pub)
+    pub.publish(JointState(name=list(IIWA_JOINTS), position=goal))
+
+    def err():
+        return np.max(np.abs(np.array(probe.messages('/joint_states')[-1].position) - goal))
+    wait_for(lambda: err() < 0.005, timeout)
+    time.sleep(0.5)  # and it stays there
+    return err()
+
+
+@pytest.mark.parametrize('interface', ['position', 'effort'])
+def test_reaches_joint_goal(graph, interface):
+    launched, probe = graph('--set', f'manipulator_plant.command_interface={interface}',
+                            '--set', f'joint_controller.command_interface={interface}')
+    final = _reach(probe, GOAL, timeout=60)
+    assert final < 0.01, launched.output()[-3000:]
+
+
+def test_bad_commands_are_dropped_and_last_valid_kept():
+    d = reserve_domain_id()
+    probe = Probe(d)
+    probe.record(JointState, '/joint_states')
+    plant = start(['python', '-m', 'sim_nodes.manipulator_plant'], ros_env(d))
+    try:
+        assert wait_for(lambda: len(probe.messages('/joint_states')) > 10, 60)
+        pub = probe.publisher(Float64MultiArray, '/forward_position_controller/commands')
+        assert probe.wait_subscribers(pub)
+        target = np.array(START) + np.array([0.2, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0])
+        for _ in range(100):
+            pub.publish(Float64MultiArray(data=target.tolist()))
+            time.sleep(0.01)
+        assert wait_for(lambda: np.max(np.abs(
+            np.array(probe.messages('/joint_states')[-1].position) - target)) < 2e-3, 30)
+        probe.clear('/joint_states')
+        bad = [[float('nan')] * 7, [0.0] * 6, [float('inf')] + [0.0] * 6, [1.0] * 8]
+        for i in range(200):
+            pub.publish(Float64MultiArray(data=bad[i % len(bad)]))
+            time.sleep(0.01)
+        msgs = probe.messages('/joint_states')
+        assert len(msgs) > 100, 'the plant keeps running'
+        q = np.array([m.position for m in msgs])
+        assert np.max(np.abs(q - target)) < 2e-3, 'the arm stays where the last valid command put it'
+        assert plant.poll() is None
+    finally:
+        code, out = stop(plant)
+        probe.close()
+    assert 'dropped command' in out and 'not matching the expected size (7)' in out
+    assert 'non-finite' in out
+    assert code == 0, out[-2000:]
+
+
+def test_killed_controller_is_reported_and_plant_holds(graph):
+    launched, probe = graph()
+    pids = launched.pids()
+    q_before = np.array(probe.messages('/joint_states')[-1].position)
+    os.kill(pids['joint_controller'], signal.SIGKILL)
+    assert launched.wait_line('joint_controller exited with code -9', 15), launched.output()
+    time.sleep(0.5)
+    probe.clear('/joint_states')
+    time.sleep(2.0)  # past the 0.5 s command timeout: the plant holds position
+    msgs = probe.messages('/joint_states')
+    assert len(msgs) > 100 and alive(pids['manipulator_plant'])
+    q = np.array([m.position for m in msgs])
+    assert np.max(np.abs(q - q_before)) < 5e-3
+    assert 'holding position' in launched.output()
+    t0 = time.monotonic()
+    code = launched.interrupt()       # Ctrl-C
+    assert code is not None and time.monotonic() - t0 < 6.0
+    assert code == 3, 'a node died during the run'
+    assert not any(alive(p) for p in pids.values()), 'no stray processes after Ctrl-C'
+
+
+def test_exit_on_failure_stops_the_graph(graph):
+    launched, probe = graph('--exit-on-failure')
+    pids = launched.pids()
+    os.kill(pids['joint_controller'], signal.SIGKILL)
+    try:
+        code = launched.proc.wait(15)
+    except Exception:
+        code = None
+    assert code == 1, launched.output()
+    assert 'joint_controller exited with code -9' in launched.output()
+    assert not alive(pids['manipulator_plant'])
+
+
+def test_duration_ends_the_run_in_graph_time(graph):
+    launched, probe = graph('--duration', '2.0')
+    code = launched.proc.wait(60)
+    assert code == 0, launched.output()
+    t = [stamp(m) for m in probe.messages('/joint_states')]
+    assert t[-1] == pytest.approx(2.0, abs=0.3)
+    assert not any(alive(p) for p in launched.pids().values())
