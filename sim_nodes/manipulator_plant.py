@@ -11,7 +11,8 @@ Mirrors joint_state_broadcaster + forward_command_controller (INTERFACES.md):
   gravity really act);
 - safety: a command with NaN/inf or the wrong length is dropped with a throttled warning and
   the last valid command stays; after ``command_timeout`` s of sim time without a valid
-  command it holds the current position (effort mode: gravity-compensated PD hold).
+  command it holds the current position (effort mode: gravity-compensated PD hold,
+  G(q) + M(q) (hold_kp e - hold_kd qd), from PyBullet's own inverse dynamics).
 
 ``real_time_factor`` paces the loop against the wall clock (1.0 = real time, 0 = as fast as
 possible). The URDF is loaded with URDF_USE_INERTIA_FROM_FILE and link/joint damping set to
@@ -30,36 +31,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from robolab_ros.nodes.params import (Param, ParameterError, finite_list, non_negative,
-                                      one_of, positive, declare_all)
+from robolab_ros.nodes.params import ParameterError, declare_all
 from robolab_ros.nodes.runtime import make_executor, run_node
-from robolab_ros.robots import IIWA_JOINTS, resolve_urdf
+from robolab_ros.robots import resolve_urdf
+from robolab_ros.nodes.topics import CLOCK, COMMAND_TOPICS, JOINT_STATES
+from sim_nodes.parameters import MANIPULATOR_PLANT
 
-COMMAND_TOPICS = {
-    'position': '/forward_position_controller/commands',
-    'velocity': '/forward_velocity_controller/commands',
-    'effort': '/forward_effort_controller/commands',
-}
-
-PARAMETERS = {
-    'robot_description': Param('iiwa', "URDF to load: 'iiwa', 'planar_2dof' or a file path"),
-    'joints': Param(list(IIWA_JOINTS), 'joint names; order of /joint_states and commands'),
-    'initial_positions': Param([0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0],
-                               'start configuration, rad (a bent ready pose)', finite_list()),
-    'time_step': Param(0.001, 'physics step, s of sim time', positive),
-    'publish_rate': Param(500.0, '/joint_states rate, Hz of sim time', positive),
-    'real_time_factor': Param(1.0, 'sim seconds per wall second; 0 = as fast as possible',
-                              non_negative),
-    'command_interface': Param('position', 'which command topic the plant obeys',
-                               one_of('position', 'velocity', 'effort')),
-    'command_timeout': Param(0.5, 's of sim time without a valid command before holding',
-                             positive),
-    'position_gain': Param(0.3, "PyBullet motor positionGain (position/velocity/hold modes)",
-                           positive),
-    'velocity_gain': Param(1.0, 'PyBullet motor velocityGain', positive),
-    'hold_kp': Param(400.0, 'effort-mode hold stiffness, N*m/rad', positive),
-    'hold_kd': Param(40.0, 'effort-mode hold damping, N*m*s/rad', non_negative),
-}
+PARAMETERS = MANIPULATOR_PLANT
 
 
 class ManipulatorPlant(Node):
@@ -78,8 +56,8 @@ class ManipulatorPlant(Node):
         self.publish_every = max(1, int(round(1.0 / (self.p.publish_rate * self.p.time_step))))
 
         self.clock_pub = self.create_publisher(
-            Clock, '/clock', QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.js_pub = self.create_publisher(JointState, '/joint_states', 10)
+            Clock, CLOCK, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
         self.create_subscription(Float64MultiArray, COMMAND_TOPICS[self.interface],
                                  self._on_command, 10)
         self.get_logger().info(
@@ -161,9 +139,12 @@ class ManipulatorPlant(Node):
                      forces=self.effort_limit.tolist())
         if self.interface == 'effort':
             if self.holding:
-                g = np.array(pb.calculateInverseDynamics(
-                    self.robot, q.tolist(), [0.0] * n, [0.0] * n))
-                tau = g + self.p.hold_kp * (self.hold_q - q) - self.p.hold_kd * v
+                # Gravity-compensated PD hold, weighted by the mass matrix so that the
+                # light wrist joints stay stable at a 1 ms step.
+                qs = q.tolist()
+                g = np.array(pb.calculateInverseDynamics(self.robot, qs, [0.0] * n, [0.0] * n))
+                m = np.array(pb.calculateMassMatrix(self.robot, qs))
+                tau = g + m @ (self.p.hold_kp * (self.hold_q - q) - self.p.hold_kd * v)
             else:
                 tau = self.command
             tau = np.clip(tau, -self.effort_limit, self.effort_limit)
@@ -217,7 +198,10 @@ class ManipulatorPlant(Node):
         wall_per_step = self.p.time_step / rtf if rtf > 0 else 0.0
         t0 = time.monotonic()
         while rclpy.ok(context=self.context) and keep_going():
-            executor.spin_once(timeout_sec=0.0)
+            # spin_once(0) costs ~0.1 ms even when idle: poll once per /joint_states period
+            # (the controllers answer each joint state); pacing waits below also spin.
+            if self.step_count % self.publish_every == 0:
+                executor.spin_once(timeout_sec=0.0)
             self.step()
             if wall_per_step:
                 deadline = t0 + self.step_count * wall_per_step

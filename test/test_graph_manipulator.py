@@ -170,6 +170,9 @@ def test_duration_ends_the_run_in_graph_time(graph):
     launched, probe = graph('--duration', '2.0')
     code = launched.proc.wait(60)
     assert code == 0, launched.output()
+    assert 'stopping (duration)' in launched.output()
     t = [stamp(m) for m in probe.messages('/joint_states')]
-    assert t[-1] == pytest.approx(2.0, abs=0.3)
+    # The launcher stops the graph at 2.0 s of sim time; the plant (at real time) runs on
+    # for as long as it takes to receive SIGINT and stop (0.2 s here, more under load).
+    assert 2.0 <= t[-1] < 3.5
     assert not any(alive(p) for p in launched.pids().values())

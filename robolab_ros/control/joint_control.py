@@ -9,8 +9,13 @@ per command interface tracks it:
   work and the integral removes the droop gravity leaves;
 - velocity interface: the command is the reference velocity plus a per-joint PID on the
   position error;
-- effort interface (3.6, torque-controlled motor): tau = G(q) + Kp (q_r - q) + Kd (qd_r - qd),
-  PD with gravity compensation from the robot model (pinocchio).
+- effort interface (3.6, torque-controlled motor): PD with gravity compensation from the
+  robot model (pinocchio), the PD weighted by the joint-space inertia,
+  tau = G(q) + M(q) (Kp (q_r - q) + Kd (qd_r - qd)), Kp in 1/s^2 and Kd in 1/s per joint.
+  The weighting matters on the iiwa: M(q) spans 0.001 to 3 kg m^2, and constant diagonal
+  gains fast enough for the shoulder make the coupled wrist modes unstable at a 2 ms tick
+  with a few ms of transport delay (the largest eigenvalue of M^-1 Kd times the tick must
+  stay well below 1). With M(q) in the loop every joint behaves as a unit mass.
 
 Pure numpy; the ``joint_controller`` node converts messages and calls :meth:`update`.
 """
@@ -37,7 +42,8 @@ class JointControlParams:
         PID gains of the position/velocity interfaces (kp 1/s for velocity commands,
         dimensionless for position commands; ki 1/s or 1/s^2; kd s or dimensionless).
     effort_kp, effort_kd : ndarray (n,)
-        PD gains of the effort interface, N*m/rad and N*m*s/rad.
+        PD gains of the effort interface in acceleration units, 1/s^2 and 1/s (multiplied
+        by M(q)); omega_n^2 and 2 zeta omega_n of each joint's closed loop.
     max_velocity : ndarray (n,)
         Speed of the reference towards the goal, rad/s.
     """
@@ -73,13 +79,17 @@ class JointGoalController:
     params : JointControlParams
     gravity : callable q -> G(q) (n,), N*m, or None
         Gravity torques of the robot model; required for the effort interface.
+    mass_matrix : callable q -> M(q) (n, n), kg*m^2, or None
+        Joint-space inertia; required for the effort interface.
     """
 
-    def __init__(self, params, gravity=None):
-        if params.interface == 'effort' and gravity is None:
-            raise InputError('gravity: the effort interface needs a gravity model G(q)')
+    def __init__(self, params, gravity=None, mass_matrix=None):
+        if params.interface == 'effort' and (gravity is None or mass_matrix is None):
+            raise InputError('gravity, mass_matrix: the effort interface needs the robot '
+                             'model G(q) and M(q)')
         self.params = params
         self.gravity = gravity
+        self.mass_matrix = mass_matrix
         self.n = len(params.max_velocity)
         self.pid = PID(params.kp, params.ki, params.kd)
         self.goal = None
@@ -120,8 +130,8 @@ class JointGoalController:
             return self.q_ref + self.pid.update(self.q_ref, q, dt)
         if p.interface == 'velocity':
             return qd_ref + self.pid.update(self.q_ref, q, dt)
-        return (self.gravity(q) + p.effort_kp * (self.q_ref - q)
-                + p.effort_kd * (qd_ref - qd))
+        accel = p.effort_kp * (self.q_ref - q) + p.effort_kd * (qd_ref - qd)
+        return self.gravity(q) + self.mass_matrix(q) @ accel
 
     @property
     def goal_reached_reference(self):

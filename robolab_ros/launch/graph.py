@@ -15,7 +15,7 @@ import yaml
 
 from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import ParameterError, validate
-from robolab_ros.nodes.registry import NODES
+from robolab_ros.nodes.registry import NODES, PARAMETER_TABLES
 
 
 class LaunchError(InputError):
@@ -51,8 +51,9 @@ def node_module(name):
 
 
 def parameter_table(name):
-    """The ``PARAMETERS`` table of node ``name`` (imports its module)."""
-    return importlib.import_module(node_module(name)).PARAMETERS
+    """The ``PARAMETERS`` table of node ``name`` (imports its module, or the table's)."""
+    module, attr = PARAMETER_TABLES.get(name, f'{node_module(name)}:PARAMETERS').split(':')
+    return getattr(importlib.import_module(module), attr)
 
 
 def config_dir():

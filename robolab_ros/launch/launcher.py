@@ -154,7 +154,8 @@ class Launcher:
     def run(self):
         self.prepare()
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-        clock = _GraphClock(self.use_sim_time, self.env) if self.args.duration else None
+        clock = _GraphClock(self.use_sim_time, self.env, from_zero=self.args.plant == 'sim') \
+            if self.args.duration else None
         failed = False
         code = 0
         try:
@@ -193,12 +194,15 @@ class Launcher:
 
 
 class _GraphClock:
-    """Elapsed graph time: /clock seconds since the first one (sim time), else wall time."""
+    """Elapsed graph time. Sim time: the /clock value when the simulated plant runs (its
+    clock starts at 0, before the launcher may have heard it), else /clock seconds since
+    the first one heard (e.g. a replayed bag). Wall time when not on sim time."""
 
-    def __init__(self, use_sim_time, env):
+    def __init__(self, use_sim_time, env, from_zero):
         self.use_sim_time = use_sim_time
         self.t0_wall = time.monotonic()
-        self.first = self.last = None
+        self.first = 0.0 if from_zero else None
+        self.last = None
         if not use_sim_time:
             return
         import rclpy
@@ -229,7 +233,7 @@ class _GraphClock:
     def elapsed(self):
         if not self.use_sim_time:
             return time.monotonic() - self.t0_wall
-        return 0.0 if self.first is None else self.last - self.first
+        return 0.0 if self.last is None else self.last - self.first
 
     def close(self):
         if self.use_sim_time:

@@ -20,26 +20,21 @@ from robolab_ros.control.joint_control import (INTERFACES, JointControlParams,
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import Param, ParameterError, declare_all, finite_list, one_of
 from robolab_ros.nodes.runtime import run_node
+from robolab_ros.nodes.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES
 from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
-
-COMMAND_TOPICS = {
-    'position': '/forward_position_controller/commands',
-    'velocity': '/forward_velocity_controller/commands',
-    'effort': '/forward_effort_controller/commands',
-}
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
     'tip_frame': Param(IIWA_TIP_FRAME, 'endpoint frame of the URDF'),
     'joints': Param(list(IIWA_JOINTS), 'joint names, in command order'),
     'command_interface': Param('position', 'command topic to publish on', one_of(*INTERFACES)),
-    'kp': Param([0.5] * 7, 'PID kp per joint (position/velocity interfaces)', finite_list()),
-    'ki': Param([2.0] * 7, 'PID ki per joint, 1/s', finite_list()),
+    'kp': Param([0.1] * 7, 'PID kp per joint (position/velocity interfaces)', finite_list()),
+    'ki': Param([1.0] * 7, 'PID ki per joint, 1/s', finite_list()),
     'kd': Param([0.0] * 7, 'PID kd per joint, s', finite_list()),
-    'effort_kp': Param([400.0, 400.0, 200.0, 200.0, 50.0, 30.0, 10.0],
-                       'effort-interface stiffness per joint, N*m/rad', finite_list()),
-    'effort_kd': Param([40.0, 40.0, 20.0, 20.0, 4.0, 2.5, 1.0],
-                       'effort-interface damping per joint, N*m*s/rad', finite_list()),
+    'effort_kp': Param([100.0] * 7, 'effort PD stiffness per joint, 1/s^2 (times M(q))',
+                       finite_list()),
+    'effort_kd': Param([20.0] * 7, 'effort PD damping per joint, 1/s (times M(q))',
+                       finite_list()),
     'max_velocity': Param([1.0] * 7, 'reference speed towards the goal per joint, rad/s',
                           finite_list()),
 }
@@ -59,14 +54,15 @@ class JointController(Node):
                                           self.p.tip_frame, joint_names=self.joints)
         gains = JointControlParams(self.p.command_interface, self.p.kp, self.p.ki, self.p.kd,
                                    self.p.effort_kp, self.p.effort_kd, self.p.max_velocity)
-        self.ctrl = JointGoalController(gains, gravity=self.model.gravity)
+        self.ctrl = JointGoalController(gains, gravity=self.model.gravity,
+                                        mass_matrix=self.model.mass_matrix)
         self.last_stamp = None
         self.pending_goal = None  # a goal that came before the first joint state
         self.order = None  # index map from a JointState's names to self.joints
         self.pub = self.create_publisher(Float64MultiArray,
                                          COMMAND_TOPICS[self.p.command_interface], 10)
-        self.create_subscription(JointState, '/joint_states', self._on_state, 10)
-        self.create_subscription(JointState, '/goal_joints', self._on_goal, 10)
+        self.create_subscription(JointState, JOINT_STATES, self._on_state, 10)
+        self.create_subscription(JointState, GOAL_JOINTS, self._on_goal, 10)
 
     def _on_goal(self, msg):
         names, pos = list(msg.name), np.asarray(msg.position, dtype=float)

@@ -9,6 +9,12 @@ NODES = {
     'joint_controller': 'robolab_ros.nodes.joint_controller:main',
 }
 
+# Where each node's PARAMETERS table lives when not in its own module (plants keep theirs
+# apart so the launcher can read them without importing pybullet).
+PARAMETER_TABLES = {
+    'manipulator_plant': 'sim_nodes.parameters:MANIPULATOR_PLANT',
+}
+
 # Nodes named by INTERFACES.md whose issues have not landed yet.
 PLANNED_NODES = (
     'vehicle_plant', 'diff_drive_plant', 'manipulator_planner', 'vehicle_planner',

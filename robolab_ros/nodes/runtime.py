@@ -33,7 +33,12 @@ def spin(node, executor=None):
     executor = executor or make_executor(node.context)
     executor.add_node(node)
     while rclpy.ok(context=node.context):
-        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        try:
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        except Exception:
+            if rclpy.ok(context=node.context):
+                raise
+            return  # a callback interrupted by shutdown (Ctrl-C) is not an error
 
 
 def run_node(node_factory, args=None, spin_fn=spin):

@@ -1,0 +1,317 @@
+"""Discrete PID controller (2.4.2): parallel form (2.28), ideal form (2.29).
+
+u = Kp e + Ki int e dt + Kd de/dt   (2.28),   H_c(s) = Kp (1 + 1/(tau_I s) + tau_D s)   (2.29)
+
+with the practical additions every real loop needs: derivative on the measurement (no kick
+on a set-point step), a first-order derivative filter Kd s / (tau_f s + 1), output limits,
+anti-windup by clamping (conditional integration) or back-calculation, bumpless gain changes
+and :meth:`PID.reset`. One object controls n joints elementwise when the gains or limits are
+arrays of shape (n,).
+
+Discretisation, per tick of length dt (s), error e = setpoint - measurement:
+
+- P = Kp e;
+- I: I_k = I_{k-1} + Ki e_k dt (backward rectangle), stored in output units so a change of
+  Ki does not move the output;
+- D: the filtered rate d_k of the derivative signal (-measurement, or e for
+  :meth:`PID.update_error`) by backward Euler of s / (tau_f s + 1):
+  d_k = (tau_f d_{k-1} + (v_k - v_{k-1})) / (tau_f + dt), D = Kd d_k; d = 0 on the first tick.
+
+Example
+-------
+>>> pid = PID(2.0, ki=1.0)
+>>> pid.update(1.0, 0.0, 0.1)     # 2 * 1 + 1 * 1 * 0.1
+2.1
+"""
+
+import math
+
+import numpy as np
+
+from robolab_ros.errors import DimensionError, InputError
+
+ANTI_WINDUP = ('clamp', 'back_calculation', 'none')
+
+
+def _param(name, value, allow_inf=False):
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1:
+        raise DimensionError(f'{name} has shape {arr.shape}; expected a scalar or (n,)')
+    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
+    if np.any(bad):
+        raise InputError(f'{name} must be {"a number" if allow_inf else "finite"}; '
+                         f'got {arr.tolist()}')
+    return arr.copy()
+
+
+def _dt(dt):
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        raise InputError(f'dt must be a number of seconds > 0; got {dt!r}') from None
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f'dt must be a finite number of seconds > 0; got {dt}')
+    return dt
+
+
+class PID:
+    """PID controller, parallel form (2.28), with filter, limits and anti-windup.
+
+    Parameters
+    ----------
+    kp : float or array (n,)
+        Proportional gain, output units per error unit.
+    ki : float or array (n,)
+        Integral gain, output units per (error unit * s).
+    kd : float or array (n,)
+        Derivative gain, output units per (error unit / s).
+    tau_f : float or array (n,)
+        Time constant of the first-order derivative filter, s (0: no filter).
+    u_min, u_max : float or array (n,)
+        Output limits (output units); +-inf for none.
+    anti_windup : {'clamp', 'back_calculation', 'none'}
+        'clamp': the integrator stops while the output is saturated and the error would
+        push it further into saturation (conditional integration). 'back_calculation': the
+        integrator is driven back by k_aw (u_sat - u_unsat) (Astrom & Hagglund).
+        'none': the integrator winds up.
+    k_aw : float or array (n,), optional
+        Back-calculation gain, 1/s. Default 1/T_t with T_t = sqrt(tau_I tau_D)
+        (tau_I = Kp/Ki, tau_D = Kd/Kp), T_t = tau_I without derivative action, and 1/s where
+        Kp = 0. The discrete correction per tick is capped at the full saturation excess
+        (k_aw dt <= 1) so it cannot overshoot.
+    derivative_on_measurement : bool
+        :meth:`update` differentiates -measurement (no derivative kick on set-point steps);
+        False differentiates the error.
+
+    Notes
+    -----
+    The shape of the internal state is the broadcast shape of the parameters and the first
+    inputs; later inputs must keep it. Scalar in, float out; arrays in, (n,) out.
+    """
+
+    def __init__(self, kp, ki=0.0, kd=0.0, *, tau_f=0.0, u_min=-math.inf, u_max=math.inf,
+                 anti_windup='clamp', k_aw=None, derivative_on_measurement=True):
+        if anti_windup not in ANTI_WINDUP:
+            raise InputError(f'anti_windup = {anti_windup!r}; expected one of {ANTI_WINDUP}')
+        self.anti_windup = anti_windup
+        self.derivative_on_measurement = bool(derivative_on_measurement)
+        self._kp = _param('kp', kp)
+        self._ki = _param('ki', ki)
+        self._kd = _param('kd', kd)
+        self.tau_f = _param('tau_f', tau_f)
+        if np.any(self.tau_f < 0):
+            raise InputError(f'tau_f must be >= 0 s; got {self.tau_f.tolist()}')
+        self.u_min = _param('u_min', u_min, allow_inf=True)
+        self.u_max = _param('u_max', u_max, allow_inf=True)
+        if np.any(self.u_min > self.u_max):
+            raise InputError(f'u_min must be <= u_max; got u_min = {self.u_min.tolist()}, '
+                             f'u_max = {self.u_max.tolist()}')
+        self._k_aw_user = None if k_aw is None else _param('k_aw', k_aw)
+        if self._k_aw_user is not None and np.any(self._k_aw_user < 0):
+            raise InputError(f'k_aw must be >= 0 1/s; got {self._k_aw_user.tolist()}')
+        try:
+            self._shape = np.broadcast_shapes(*(a.shape for a in self._params()))
+        except ValueError:
+            shapes = {n: a.shape for n, a in zip(
+                ('kp', 'ki', 'kd', 'tau_f', 'u_min', 'u_max', 'k_aw'), self._params())}
+            raise DimensionError(f'gains and limits must be scalars or share one shape (n,); '
+                                 f'got {shapes}') from None
+        self._update_k_aw()
+        self.reset()
+
+    def _params(self):
+        out = [self._kp, self._ki, self._kd, self.tau_f, self.u_min, self.u_max]
+        if self._k_aw_user is not None:
+            out.append(self._k_aw_user)
+        return out
+
+    def _update_k_aw(self):
+        if self._k_aw_user is not None:
+            self.k_aw = self._k_aw_user
+            return
+        kp, ki, kd = np.broadcast_arrays(self._kp, self._ki, self._kd)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            tau_i = np.where(ki != 0, kp / np.where(ki != 0, ki, 1.0), np.inf)
+            tau_d = np.where(kp != 0, kd / np.where(kp != 0, kp, 1.0), 0.0)
+            t_t = np.where(tau_d > 0, np.sqrt(tau_i * tau_d), tau_i)
+            k_aw = np.where((kp != 0) & np.isfinite(t_t) & (t_t > 0), 1.0 / t_t, 1.0)
+        self.k_aw = k_aw
+
+    @classmethod
+    def from_ideal(cls, kp, tau_i, tau_d=0.0, **kw):
+        """PID from the ideal form Kp (1 + 1/(tau_I s) + tau_D s) (2.29).
+
+        Ki = Kp / tau_I (tau_I = inf: no integral action), Kd = Kp tau_D; tau_I > 0 s,
+        tau_D >= 0 s. Other keyword arguments go to :class:`PID`.
+        """
+        kp = _param('kp', kp)
+        tau_i = _param('tau_i', tau_i, allow_inf=True)
+        tau_d = _param('tau_d', tau_d)
+        if np.any(tau_i <= 0):
+            raise InputError(f'tau_i must be > 0 s (inf for no integral); got {tau_i.tolist()}')
+        if np.any(tau_d < 0):
+            raise InputError(f'tau_d must be >= 0 s; got {tau_d.tolist()}')
+        ki = np.where(np.isinf(tau_i), 0.0, kp / tau_i)
+        return cls(kp, ki, kp * tau_d, **kw)
+
+    # -- gains ------------------------------------------------------------------------------
+
+    @property
+    def kp(self):
+        """Proportional gain (2.28)."""
+        return self._kp
+
+    @property
+    def ki(self):
+        """Integral gain (2.28), 1/s times Kp's units."""
+        return self._ki
+
+    @property
+    def kd(self):
+        """Derivative gain (2.28), s times Kp's units."""
+        return self._kd
+
+    def set_gains(self, kp=None, ki=None, kd=None, bumpless=True):
+        """Change gains between ticks; None keeps a gain.
+
+        Bumpless (default): the integral term absorbs the change of the P and D terms at the
+        last tick's error and rate, I += (Kp_old - Kp_new) e + (Kd_old - Kd_new) d, so the
+        output does not jump; the stored integral is in output units, so a change of Ki
+        alone moves nothing. Where the new Ki is 0 there is no integrator to absorb the
+        change and the output jumps (an integral offset that never decays would be worse).
+        """
+        new = {}
+        for name, value, old in (('kp', kp, self._kp), ('ki', ki, self._ki),
+                                 ('kd', kd, self._kd)):
+            arr = old if value is None else _param(name, value)
+            new[name] = arr
+        try:
+            np.broadcast_shapes(self._shape, *(a.shape for a in new.values()))
+        except ValueError:
+            raise DimensionError(f'new gains must broadcast to shape {self._shape}; got '
+                                 f'{ {k: v.shape for k, v in new.items()} }') from None
+        if bumpless and self._e_last is not None:
+            delta = (self._kp - new['kp']) * self._e_last + (self._kd - new['kd']) * self._d
+            self._i = self._i + np.where(new['ki'] != 0, delta, 0.0)
+        self._kp, self._ki, self._kd = new['kp'], new['ki'], new['kd']
+        self._update_k_aw()
+
+    # -- state --------------------------------------------------------------------------------
+
+    def reset(self):
+        """Forget the integral, the derivative history and the last output."""
+        self._i = np.zeros(self._shape)
+        self._d = np.zeros(self._shape)
+        self._v_last = None          # last derivative signal
+        self._d_mode = None          # 'measurement' or 'error'
+        self._e_last = None
+        self._state_shape = None
+        self.u_last = None
+
+    @property
+    def integral(self):
+        """The integral term I (output units)."""
+        return self._i.copy()
+
+    def update(self, setpoint, measurement, dt):
+        """One tick with e = setpoint - measurement; derivative on the measurement unless
+        ``derivative_on_measurement`` is False (2.28).
+
+        Parameters
+        ----------
+        setpoint, measurement : float or array (n,)
+            Reference and measured value, in the units of the controlled variable.
+        dt : float
+            Tick length, s (> 0, finite).
+
+        Returns
+        -------
+        float or ndarray (n,)
+            The command u, limited to [u_min, u_max].
+        """
+        dt = _dt(dt)
+        sp = self._input('setpoint', setpoint)
+        ym = self._input('measurement', measurement)
+        e = sp - ym
+        if self.derivative_on_measurement:
+            return self._step(e, -ym, 'measurement', dt)
+        return self._step(e, e, 'error', dt)
+
+    def update_error(self, error, dt):
+        """One tick from the error e directly (2.28); the derivative acts on e."""
+        dt = _dt(dt)
+        e = self._input('error', error)
+        return self._step(e, e, 'error', dt)
+
+    def _input(self, name, value):
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f'{name} must be finite; got {arr.tolist()}')
+        if self._state_shape is None:
+            try:
+                shape = np.broadcast_shapes(self._shape, arr.shape)
+            except ValueError:
+                raise DimensionError(f'{name} has shape {arr.shape}; expected a scalar or '
+                                     f'{self._shape} (the gains)') from None
+            if len(shape) > 1:
+                raise DimensionError(f'{name} has shape {arr.shape}; expected a scalar or (n,)')
+            self._state_shape = shape
+            self._i = np.broadcast_to(self._i, shape).copy()
+            self._d = np.broadcast_to(self._d, shape).copy()
+        elif np.broadcast_shapes(arr.shape, self._state_shape) != self._state_shape:
+            raise DimensionError(f'{name} has shape {arr.shape}; expected {self._state_shape} '
+                                 'as on the previous ticks')
+        return arr
+
+    def _step(self, e, v, mode, dt):
+        kp, ki, kd = self._kp, self._ki, self._kd
+        e = np.broadcast_to(e, self._state_shape)
+        v = np.broadcast_to(v, self._state_shape)
+        if self._v_last is None or self._d_mode != mode:
+            d = np.zeros(self._state_shape)
+        else:
+            d = (self.tau_f * self._d + (v - self._v_last)) / (self.tau_f + dt)
+        p_term = kp * e
+        d_term = kd * d
+        i_cand = self._i + ki * e * dt
+        v_unsat = p_term + i_cand + d_term
+        u = np.clip(v_unsat, self.u_min, self.u_max)
+        if self.anti_windup == 'clamp':
+            push = ki * e
+            hold = ((v_unsat > self.u_max) & (push > 0)) | ((v_unsat < self.u_min) & (push < 0))
+            i_new = np.where(hold, self._i, i_cand)
+            u = np.clip(p_term + i_new + d_term, self.u_min, self.u_max)
+        elif self.anti_windup == 'back_calculation':
+            gain = np.minimum(self.k_aw * dt, 1.0)
+            i_new = i_cand + gain * (u - v_unsat)
+        else:
+            i_new = i_cand
+        self._i = np.asarray(i_new, dtype=float).copy()
+        self._d = d
+        self._v_last = np.array(v, dtype=float)
+        self._d_mode = mode
+        self._e_last = np.array(e, dtype=float)
+        out = float(u) if u.ndim == 0 else np.array(u)
+        self.u_last = out
+        return out
+
+    # -- analysis -----------------------------------------------------------------------------
+
+    def transfer_function(self):
+        """The continuous controller C(s) = Kp + Ki/s + Kd s/(tau_f s + 1) (2.28) (scalar gains).
+
+        Linear part only (no limits). With Ki = 0 the s in the denominator is cancelled.
+        """
+        from robolab_ros.control.lti import TransferFunction
+
+        vals = [self._kp, self._ki, self._kd, self.tau_f]
+        if any(a.ndim for a in vals):
+            raise DimensionError('transfer_function needs scalar gains; this PID has arrays of '
+                                 f'shape {self._shape}')
+        kp, ki, kd, tf = (float(a) for a in vals)
+        # over the common denominator s (tau_f s + 1)
+        num = [kp * tf + kd, kp + ki * tf, ki]
+        den = [tf, 1.0, 0.0]
+        if ki == 0:
+            num, den = num[:2], den[:2]
+        return TransferFunction(num, den)

@@ -1,0 +1,287 @@
+"""A URDF robot through pinocchio: kinematics and dynamics of a serial arm (L4, L6, L7).
+
+:class:`RobotModel` is a thin wrapper that keeps pinocchio's split: ``model`` is the
+description, ``data`` the workspace, and the frames are looked up by name once, at
+construction. Every method validates ``q`` (length and finiteness) and calls one pinocchio
+algorithm:
+
+======================  ========================================  ================
+method                  what                                      notes' equation
+======================  ========================================  ================
+``fk``                  T_base_tip, 4x4                           (7.7)
+``jacobian``            6xn, rows [v; w], LOCAL_WORLD_ALIGNED     (4.6), (7.12)
+``mass_matrix``         M(q), CRBA, symmetric                     (6.5)
+``gravity``             G(q)                                      (6.5)
+``nonlinear_effects``   C(q, qd) qd + G(q)                        (6.5)
+``coriolis_matrix``     C(q, qd) with C qd the Coriolis/centrif.  (6.5)
+``rnea``                tau = M qdd + C qd + G (inverse dyn.)     (6.5), (6.6)
+``aba``                 qdd = M^-1 (tau - C qd - G) (forward)     (6.8)
+======================  ========================================  ================
+
+The base frame is the URDF's root link (pinocchio's ``universe``); gravity is (0, 0, -9.81)
+m/s^2 in it. The URDF base is fixed (pinocchio's default for ``buildModelFromUrdf``).
+"""
+
+import numpy as np
+import pinocchio as pin
+
+from robolab_ros.errors import DimensionError, InputError
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+def _is_actuated_1dof(joint):
+    """True for a revolute or prismatic joint (one position, one velocity)."""
+    return joint.nq == 1 and joint.nv == 1
+
+
+class RobotModel:
+    """Kinematics and dynamics of a fixed-base serial robot loaded from a URDF.
+
+    Build it with :meth:`from_urdf`. The joint order of ``q`` is the URDF's (pinocchio's
+    depth-first order, which for a serial chain is the order from base to tip).
+
+    Attributes
+    ----------
+    model, data : pinocchio.Model, pinocchio.Data
+        The description and the workspace (one ``data`` per ``RobotModel``: not thread-safe).
+    joint_names : tuple of str
+        Actuated joints, in ``q`` order.
+    nq : int
+        Number of joints (= number of velocities).
+    lower, upper : ndarray (nq,)
+        Position limits from the URDF, rad or m.
+    velocity_limit, effort_limit : ndarray (nq,)
+        Velocity (rad/s or m/s) and effort (N m or N) limits from the URDF.
+    tip_frame : str
+        Name of the endpoint frame; with a tool offset the endpoint is a frame
+        ``tip_frame + '_tool'`` added to the model at that offset.
+    tool_offset : ndarray (3,)
+        Endpoint position in the tip frame, m (zeros without a tool).
+    """
+
+    def __init__(self, model, tip_frame, tool_offset=None):
+        for jid in range(1, model.njoints):
+            joint = model.joints[jid]
+            if not _is_actuated_1dof(joint):
+                raise InputError(
+                    f'joint {model.names[jid]!r} is a {joint.shortname()} with nq={joint.nq}, '
+                    f'nv={joint.nv}; RobotModel takes revolute and prismatic joints only '
+                    f'(nq = nv = 1)')
+        if not model.existFrame(tip_frame):
+            names = [f.name for f in model.frames]
+            raise InputError(f'tip_frame {tip_frame!r} is not a frame of the model; '
+                             f'frames are {names}')
+        model.gravity = pin.Motion(GRAVITY, np.zeros(3))
+        self.tip_frame = tip_frame
+        self.tool_offset = np.zeros(3)
+        tip_id = model.getFrameId(tip_frame)
+        if tool_offset is not None:
+            offset = np.asarray(tool_offset, dtype=float)
+            if offset.shape != (3,):
+                raise DimensionError(f'tool_offset has shape {offset.shape}; expected (3,) '
+                                     f'(m, in frame {tip_frame!r})')
+            if not np.all(np.isfinite(offset)):
+                raise InputError(f'tool_offset must be finite; got {offset.tolist()} m')
+            self.tool_offset = offset.copy()
+            tip = model.frames[tip_id]
+            placement = tip.placement * pin.SE3(np.eye(3), offset)
+            tool = pin.Frame(tip_frame + '_tool', tip.parentJoint, tip_id, placement,
+                             pin.FrameType.OP_FRAME)
+            tip_id = model.addFrame(tool, False)
+        self.model = model
+        self.data = model.createData()
+        self.tip_frame_id = tip_id
+        self.joint_names = tuple(model.names[1:])
+        self.nq = model.nq
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.velocity_limit = np.array(model.velocityLimit, dtype=float)
+        self.effort_limit = np.array(model.effortLimit, dtype=float)
+        self._lower_idx = np.tril_indices(self.nq, -1)
+        self._frame_ids = {}
+        self._joint_frame_ids = [model.getFrameId(n, pin.FrameType.JOINT)
+                                 for n in self.joint_names]
+
+    @classmethod
+    def from_urdf(cls, path, tip_frame, joint_names=None, tool_offset=None):
+        """Load a fixed-base robot from the URDF file ``path``.
+
+        Parameters
+        ----------
+        path : str
+            URDF file.
+        tip_frame : str
+            Endpoint frame (a link or joint name of the URDF), e.g. ``'lbr_iiwa_link_7'``.
+        joint_names : sequence of str, optional
+            Joints to keep, in URDF order; the others are locked at zero (pinocchio's
+            ``buildReducedModel``). Default: every revolute/prismatic joint of the URDF.
+        tool_offset : array_like (3,), optional
+            Endpoint position in ``tip_frame``, m (a tool centre point).
+        """
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError, OSError) as exc:
+            raise InputError(f'path {path!r}: pinocchio cannot load this URDF: {exc}') from exc
+        if joint_names is not None:
+            model = cls._reduce(model, tuple(joint_names))
+        return cls(model, tip_frame, tool_offset=tool_offset)
+
+    @staticmethod
+    def _reduce(model, joint_names):
+        urdf_order = list(model.names[1:])
+        unknown = [n for n in joint_names if n not in urdf_order]
+        if unknown:
+            raise InputError(f'joint_names {unknown} are not joints of the URDF; '
+                             f'joints are {urdf_order}')
+        kept_in_order = [n for n in urdf_order if n in joint_names]
+        if list(joint_names) != kept_in_order:
+            raise InputError(f'joint_names {list(joint_names)} must follow the URDF order '
+                             f'{kept_in_order}')
+        lock = [model.getJointId(n) for n in urdf_order if n not in joint_names]
+        if not lock:
+            return model
+        return pin.buildReducedModel(model, lock, pin.neutral(model))
+
+    # -- validation --------------------------------------------------------------------
+    def _vec(self, name, value, n=None):
+        """``value`` as a float vector of length ``n`` (default nq), finite, or raise."""
+        n = self.nq if n is None else n
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (n,):
+            got = arr.shape[0] if arr.ndim == 1 else f'shape {arr.shape}'
+            raise DimensionError(f'{name} has length {got}; expected {n} '
+                                 f'(joints {list(self.joint_names)})')
+        # one dot product is a cheap finiteness screen (NaN/inf propagate); confirm if it trips
+        if not np.isfinite(arr @ arr) and not np.all(np.isfinite(arr)):
+            raise InputError(f'{name} must be finite; got {arr.tolist()}')
+        return arr
+
+    def frame_id(self, frame_name):
+        """Pinocchio id of ``frame_name`` (looked up once, then cached)."""
+        fid = self._frame_ids.get(frame_name)
+        if fid is None:
+            if not self.model.existFrame(frame_name):
+                names = [f.name for f in self.model.frames]
+                raise InputError(f'frame_name {frame_name!r} is not a frame of the model; '
+                                 f'frames are {names}')
+            fid = self.model.getFrameId(frame_name)
+            self._frame_ids[frame_name] = fid
+        return fid
+
+    # -- kinematics --------------------------------------------------------------------
+    def fk(self, q):
+        """Endpoint pose ``T_base_tip`` (4x4, m), tool offset included (7.7).
+
+        Parameters
+        ----------
+        q : array_like (nq,)
+            Joint positions, rad (revolute) or m (prismatic).
+        """
+        q = self._vec('q', q)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).homogeneous
+
+    def frame_pose(self, q, frame_name):
+        """Pose ``T_base_frame`` (4x4, m) of any frame of the model (a link or joint name)."""
+        fid = self.frame_id(frame_name)
+        q = self._vec('q', q)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+
+    def jacobian(self, q):
+        """Endpoint Jacobian, 6 x nq, rows [v; w] (4.6), (7.12).
+
+        ``v`` is the velocity of the endpoint point (tool offset included) and ``w`` the
+        angular velocity, both in base-frame axes (pinocchio's LOCAL_WORLD_ALIGNED), m/s and
+        rad/s per unit joint velocity.
+        """
+        return self.frame_jacobian(q, None)
+
+    def frame_jacobian(self, q, frame_name):
+        """Jacobian 6 x nq (rows [v; w], LOCAL_WORLD_ALIGNED) of the origin of ``frame_name``.
+
+        ``frame_name=None`` is the endpoint. Use it for secondary endpoints, e.g. the elbow
+        (5.1).
+        """
+        fid = self.tip_frame_id if frame_name is None else self.frame_id(frame_name)
+        q = self._vec('q', q)
+        return pin.computeFrameJacobian(self.model, self.data, q, fid,
+                                        pin.LOCAL_WORLD_ALIGNED)
+
+    def joint_positions(self, q):
+        """Origins of every joint and of the endpoint in the base frame, (nq + 1, 3), m."""
+        q = self._vec('q', q)
+        pin.forwardKinematics(self.model, self.data, q)
+        pts = [np.array(self.data.oMi[j].translation) for j in range(1, self.model.njoints)]
+        tip = pin.updateFramePlacement(self.model, self.data, self.tip_frame_id)
+        pts.append(np.array(tip.translation))
+        return np.array(pts)
+
+    # -- dynamics (6.5), (6.8) ---------------------------------------------------------
+    def mass_matrix(self, q):
+        """Joint-space inertia M(q), nq x nq, kg m^2 (CRBA), symmetric positive definite."""
+        q = self._vec('q', q)
+        M = np.array(pin.crba(self.model, self.data, q))  # upper triangle filled
+        M[self._lower_idx] = M.T[self._lower_idx]
+        return M
+
+    def gravity(self, q):
+        """Gravity torques G(q), (nq,), N m (or N)."""
+        q = self._vec('q', q)
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def nonlinear_effects(self, q, v):
+        """C(q, qd) qd + G(q), (nq,), N m; ``v`` = qd in rad/s."""
+        q = self._vec('q', q)
+        v = self._vec('v', v)
+        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+
+    def coriolis_matrix(self, q, v):
+        """Coriolis matrix C(q, qd), nq x nq, so that C(q, qd) qd is the velocity term of (6.5).
+
+        Pinocchio's factorisation, for which dM/dt - 2C is skew-symmetric.
+        """
+        q = self._vec('q', q)
+        v = self._vec('v', v)
+        return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
+
+    def rnea(self, q, v, a):
+        """Inverse dynamics tau = M(q) qdd + C(q, qd) qd + G(q), (nq,), N m (6.5)."""
+        q = self._vec('q', q)
+        v = self._vec('v', v)
+        a = self._vec('a', a)
+        return pin.rnea(self.model, self.data, q, v, a).copy()
+
+    def aba(self, q, v, tau):
+        """Forward dynamics qdd = M^-1 (tau - C qd - G), (nq,), rad/s^2 (6.8)."""
+        q = self._vec('q', q)
+        v = self._vec('v', v)
+        tau = self._vec('tau', tau)
+        return pin.aba(self.model, self.data, q, v, tau).copy()
+
+    def kinetic_energy(self, q, v):
+        """T = 1/2 qd^T M(q) qd, J (6.1)."""
+        q = self._vec('q', q)
+        v = self._vec('v', v)
+        return float(pin.computeKineticEnergy(self.model, self.data, q, v))
+
+    def potential_energy(self, q):
+        """V(q) = -sum m_i g . c_i, J, zero with every centre of mass at base height (6.1)."""
+        q = self._vec('q', q)
+        return float(pin.computePotentialEnergy(self.model, self.data, q))
+
+    # -- helpers -----------------------------------------------------------------------
+    def within_limits(self, q, margin=0.0):
+        """True when every joint is inside [lower + margin, upper - margin]."""
+        q = self._vec('q', q)
+        return bool(np.all(q >= self.lower + margin) and np.all(q <= self.upper - margin))
+
+    def random_configuration(self, rng, size=None):
+        """Uniform random q inside the limits; ``size`` rows if given, shape (size, nq)."""
+        shape = (self.nq,) if size is None else (int(size), self.nq)
+        return rng.uniform(self.lower, self.upper, size=shape)
+
+    def __repr__(self):
+        return (f'RobotModel({self.model.name!r}, nq={self.nq}, tip_frame={self.tip_frame!r}, '
+                f'tool_offset={self.tool_offset.tolist()})')
