@@ -1,0 +1,180 @@
+"""Kinematic task-priority control (5.1): null-space projection and secondary tasks.
+
+    qdot = J^+ xdot + (I - J^+ J) qdot_N                                     (5.1)
+
+(I - J^+ J) projects any joint velocity onto the null space of J: it moves no endpoint.
+:func:`prioritized_velocity` stacks any number of levels (Siciliano & Slotine 1991): level k
+is solved in the null space of levels 1..k-1, so it never disturbs them. Secondary tasks that
+produce qdot_N: joint-limit avoidance (gradient of a distance-to-centre cost), the elbow as a
+secondary endpoint through its own Jacobian (the notes' example after (5.1)), and the
+manipulability gradient.
+"""
+
+import numpy as np
+
+from robolab_ros.errors import DimensionError, InputError, check_finite
+from robolab_ros.manipulator.inverses import dls_inverse, pseudo_inverse
+
+
+def null_space_projector(J, J_pinv=None):
+    """N = I - J^+ J, n x n (5.1); J N = 0 for a full-row-rank J.
+
+    Parameters
+    ----------
+    J : array_like (m, n)
+        Task Jacobian.
+    J_pinv : array_like (n, m), optional
+        A pseudo-inverse to use (default (4.10)/(4.11)). Only the exact pseudo-inverse gives an
+        exact projector; a damped one leaks a little motion into the task.
+    """
+    J = check_finite('J', J)
+    Jp = pseudo_inverse(J) if J_pinv is None else check_finite('J_pinv', J_pinv)
+    if Jp.shape != J.shape[::-1]:
+        raise DimensionError(f'J_pinv has shape {Jp.shape}; expected {J.shape[::-1]}')
+    return np.eye(J.shape[1]) - Jp @ J
+
+
+def task_priority_velocity(J, xdot, qdot_n):
+    """qdot = J^+ xdot + (I - J^+ J) qdot_N (5.1), rad/s.
+
+    Parameters
+    ----------
+    J : array_like (m, n)
+        Primary (endpoint) Jacobian.
+    xdot : array_like (m,)
+        Primary task velocity.
+    qdot_n : array_like (n,)
+        Secondary joint velocity, projected onto the null space of J.
+    """
+    J = check_finite('J', J)
+    xdot = _vec('xdot', xdot, J.shape[0])
+    qdot_n = _vec('qdot_n', qdot_n, J.shape[1])
+    Jp = pseudo_inverse(J)
+    return Jp @ xdot + (qdot_n - Jp @ (J @ qdot_n))
+
+
+def prioritized_velocity(tasks, n=None, damping=0.0):
+    """Joint velocity for a list of prioritised tasks [(J_1, xdot_1), (J_2, xdot_2), ...].
+
+    Recursive null-space projection (Siciliano & Slotine):
+    qdot_1 = J_1^+ xdot_1,  P_1 = I - J_1^+ J_1,
+    qdot_k = qdot_{k-1} + (J_k P_{k-1})^+ (xdot_k - J_k qdot_{k-1}),
+    P_k = P_{k-1} - (J_k P_{k-1})^+ (J_k P_{k-1}).
+    Level k never changes the velocity of levels < k. A task given as a joint velocity
+    (e.g. joint-limit avoidance) is the pair (I, qdot_N). The projectors P_k always use the
+    exact pseudo-inverse (SVD, directions below 1e-10 sigma_max dropped), so no level
+    disturbs a higher one for any damping; ``damping > 0`` makes each level's own solve the
+    DLS inverse (4.13), which trades that level's accuracy for bounded speed near its
+    singularities (the level sets J_k P_{k-1} often lose rank).
+
+    Returns
+    -------
+    qdot : ndarray (n,)
+    """
+    tasks = list(tasks)
+    if not tasks:
+        raise InputError('tasks must hold at least one (J, xdot) pair')
+    n = np.asarray(tasks[0][0]).shape[1] if n is None else n
+    qdot = np.zeros(n)
+    P = np.eye(n)
+    for k, (J, xdot) in enumerate(tasks):
+        J = check_finite(f'tasks[{k}] J', J)
+        if J.ndim != 2 or J.shape[1] != n:
+            raise DimensionError(f'tasks[{k}] J has shape {J.shape}; expected (m, {n})')
+        xdot = _vec(f'tasks[{k}] xdot', xdot, J.shape[0])
+        JP = J @ P
+        JP_pinv = np.linalg.pinv(JP, rcond=1e-10)
+        JP_inv = dls_inverse(JP, damping) if damping > 0 else JP_pinv
+        qdot = qdot + JP_inv @ (xdot - J @ qdot)
+        P = P - JP_pinv @ JP
+    return qdot
+
+
+def joint_limit_cost(q, lower, upper):
+    """H(q) = 1/(2n) sum ((q_i - qbar_i) / (q_max,i - q_min,i))^2, dimensionless.
+
+    Zero with every joint at the middle of its range (Liegeois' distance from mid-range).
+    """
+    q, lo, hi = _limits(q, lower, upper)
+    return float(np.sum(((q - 0.5 * (lo + hi)) / (hi - lo)) ** 2) / (2 * len(q)))
+
+
+def joint_limit_avoidance_velocity(q, lower, upper, gain=1.0):
+    """qdot_N = -gain dH/dq, rad/s: pushes every joint toward the middle of its range."""
+    q, lo, hi = _limits(q, lower, upper)
+    grad = (q - 0.5 * (lo + hi)) / (hi - lo) ** 2 / len(q)
+    return -float(gain) * grad
+
+
+def elbow_null_velocity(J_elbow, xdot_elbow, n_elbow_joints, n=None):
+    """The notes' secondary endpoint: qdot_N = [J_E^+ xdot_E; 0] (after (5.1)).
+
+    Parameters
+    ----------
+    J_elbow : array_like (m_E, n) or (m_E, n_elbow_joints)
+        Elbow Jacobian; only its first ``n_elbow_joints`` columns (the joints proximal to
+        the elbow) are used.
+    xdot_elbow : array_like (m_E,)
+        Desired elbow velocity, m/s.
+    n_elbow_joints : int
+        Number of joints between the base and the elbow.
+    n : int, optional
+        Total number of joints (default: columns of ``J_elbow``).
+    """
+    J_elbow = check_finite('J_elbow', J_elbow)
+    n = J_elbow.shape[1] if n is None else int(n)
+    k = int(n_elbow_joints)
+    if not 0 < k <= min(n, J_elbow.shape[1]):
+        raise InputError(f'n_elbow_joints must be in 1..{min(n, J_elbow.shape[1])}; got {k}')
+    xdot_elbow = _vec('xdot_elbow', xdot_elbow, J_elbow.shape[0])
+    out = np.zeros(n)
+    out[:k] = np.linalg.pinv(J_elbow[:, :k], rcond=1e-10) @ xdot_elbow
+    return out
+
+
+def manipulability_gradient(jacobian_fn, q, h=1e-6):
+    """dw/dq of w(q) = sqrt(det(J J^T)) by central differences, (n,).
+
+    ``qdot_N = k dw/dq`` moves the arm away from singularities inside the null space.
+
+    Parameters
+    ----------
+    jacobian_fn : callable q -> (m, n) Jacobian
+    q : array_like (n,)
+        rad.
+    h : float
+        Finite-difference step, rad.
+    """
+    q = check_finite('q', q)
+
+    def w(qq):
+        J = jacobian_fn(qq)
+        return np.sqrt(max(np.linalg.det(J @ J.T), 0.0))
+
+    grad = np.empty(len(q))
+    for i in range(len(q)):
+        e = np.zeros(len(q))
+        e[i] = h
+        grad[i] = (w(q + e) - w(q - e)) / (2 * h)
+    return grad
+
+
+def _vec(name, value, n):
+    arr = check_finite(name, value)
+    if arr.shape != (n,):
+        raise DimensionError(f'{name} has shape {arr.shape}; expected ({n},)')
+    return arr
+
+
+def _limits(q, lower, upper):
+    q = check_finite('q', q)
+    lo = check_finite('lower', lower)
+    hi = check_finite('upper', upper)
+    if not (q.shape == lo.shape == hi.shape) or q.ndim != 1:
+        raise DimensionError(f'q, lower, upper have shapes {q.shape}, {lo.shape}, {hi.shape}; '
+                             f'expected three equal (n,)')
+    if np.any(hi <= lo):
+        raise InputError(f'upper must exceed lower for every joint; got lower {lo.tolist()}, '
+                         f'upper {hi.tolist()}')
+    return q, lo, hi
+
