@@ -93,8 +93,7 @@ def _reach(probe, goal, timeout):
 
 @pytest.mark.parametrize('interface', ['position', 'effort'])
 def test_reaches_joint_goal(graph, interface):
-    launched, probe = graph('--set', f'manipulator_plant.command_interface={interface}',
-                            '--set', f'joint_controller.command_interface={interface}')
+    launched, probe = graph('--set', f'/**.command_interface={interface}')
     final = _reach(probe, GOAL, timeout=60)
     assert final < 0.01, launched.output()[-3000:]
 

@@ -64,6 +64,20 @@ def test_bad_values_rejected_with_reason(param, value, fragment):
     assert fragment in str(e.value) and repr(param) in str(e.value)
 
 
+def test_all_nodes_wildcard_sets_every_node_that_declares_it():
+    tables = {'plant': {'mode': Param('a', '', one_of('a', 'b')), 'rate': Param(1.0, '')},
+              'ctrl': {'mode': Param('a', '', one_of('a', 'b'))}}
+    cfg = {'plant': {'mode': 'a'}, '/**': {'mode': 'b'}}
+    out = resolve_parameters(GRAPH, cfg, [], tables=tables)
+    assert out == {'plant': {'mode': 'a'}, 'ctrl': {'mode': 'b'}}, 'node sections win in files'
+    out = resolve_parameters(GRAPH, cfg, [('/**', 'mode', 'b')], tables=tables)
+    assert out == {'plant': {'mode': 'b'}, 'ctrl': {'mode': 'b'}}, 'a later --set wins'
+    with pytest.raises(LaunchError, match="'nosuch' for /"):
+        resolve_parameters(GRAPH, {}, [('/**', 'nosuch', 1)], tables=tables)
+    with pytest.raises(LaunchError, match="node 'plant'.*'c'"):
+        resolve_parameters(GRAPH, {}, [('/**', 'mode', 'c')], tables=tables)
+
+
 def test_use_sim_time_is_owned_by_launcher():
     with pytest.raises(LaunchError, match='use_sim_time'):
         resolve_parameters(GRAPH, {'ctrl': {'use_sim_time': True}}, [], tables=TABLES)
@@ -107,6 +121,9 @@ def test_shipped_manipulator_config_resolves():
     assert set(out) == {'manipulator_plant', 'joint_controller'}
     assert out['manipulator_plant']['command_interface'] == \
         out['joint_controller']['command_interface']
+    out = resolve_parameters(MANIPULATOR, cfg, [('/**', 'command_interface', 'effort')])
+    assert out['manipulator_plant']['command_interface'] == 'effort'
+    assert out['joint_controller']['command_interface'] == 'effort'
 
 
 def _cli(*args):

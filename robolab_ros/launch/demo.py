@@ -33,11 +33,9 @@ class Scenario:
 
 SCENARIOS = (
     Scenario('joint goal, position interface', 'manipulator',
-             ('manipulator_plant.command_interface=position',
-              'joint_controller.command_interface=position'), GOAL),
+             ('/**.command_interface=position',), GOAL),
     Scenario('joint goal, effort interface', 'manipulator',
-             ('manipulator_plant.command_interface=effort',
-              'joint_controller.command_interface=effort'), GOAL),
+             ('/**.command_interface=effort',), GOAL),
 )
 
 

@@ -103,32 +103,46 @@ def parse_set(item):
     return node, param, value
 
 
+ALL_NODES = '/**'
+
+
 def resolve_parameters(graph, config, sets=(), tables=None):
     """Merge ``config`` ({node: {param: value}}) and ``sets`` [(node, param, value)].
 
     Every node name must belong to ``graph`` and every parameter to the node's table;
-    values are coerced and checked. Returns {node: {param: value}} for all graph nodes.
+    values are coerced and checked. The node name ``/**`` (as in ROS 2 parameter files)
+    sets a parameter on every node of the graph that declares it, e.g. one
+    ``command_interface`` for plant and controllers; in a file it applies before the
+    per-node sections. Returns {node: {param: value}} for all graph nodes.
     """
     names = graph.node_names()
     tables = tables if tables is not None else {n: parameter_table(n) for n in names}
     merged = {n: {} for n in names}
-    entries = [(n, p, v, 'config') for n, params in config.items() for p, v in params.items()]
+    ordered = sorted(config.items(), key=lambda item: item[0] != ALL_NODES)
+    entries = [(n, p, v, 'config') for n, params in ordered for p, v in params.items()]
     entries += [(n, p, v, '--set') for n, p, v in sets]
     for node, param, value, source in entries:
-        if node not in merged:
-            raise LaunchError(f'{source}: unknown node {node!r} in graph {graph.name!r}; '
-                              f'valid nodes: {", ".join(names)}')
         if param == 'use_sim_time':
             raise LaunchError(f'{source}: use_sim_time is set by the launcher '
                               f'(--use-sim-time), not per node')
-        table = tables[node]
-        if param not in table:
+        if node == ALL_NODES:
+            targets = [n for n in names if param in tables[n]]
+            if not targets:
+                raise LaunchError(f'{source}: unknown parameter {param!r} for {ALL_NODES}: no '
+                                  f'node of graph {graph.name!r} declares it')
+        elif node not in merged:
+            raise LaunchError(f'{source}: unknown node {node!r} in graph {graph.name!r}; '
+                              f'valid nodes: {", ".join(names)}, {ALL_NODES}')
+        elif param not in tables[node]:
             raise LaunchError(f'{source}: unknown parameter {param!r} of node {node!r}; '
-                              f'valid parameters: {", ".join(sorted(table))}')
-        try:
-            merged[node][param] = validate(param, table[param], value)
-        except ParameterError as exc:
-            raise LaunchError(f'{source}: node {node!r}: {exc}') from None
+                              f'valid parameters: {", ".join(sorted(tables[node]))}')
+        else:
+            targets = [node]
+        for target in targets:
+            try:
+                merged[target][param] = validate(param, tables[target][param], value)
+            except ParameterError as exc:
+                raise LaunchError(f'{source}: node {target!r}: {exc}') from None
     return merged
 
 
