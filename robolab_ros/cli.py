@@ -9,6 +9,7 @@ the bad value and listing the valid ones.
 """
 
 import importlib
+import os
 import sys
 
 from robolab_ros.launch import GRAPHS
@@ -41,6 +42,7 @@ def run(argv):
         extra = ' (not implemented yet)' if name in PLANNED_NODES else ''
         return _error(f'unknown node {name!r}{extra}; valid nodes: {", ".join(NODES)}')
     module, func = NODES[name].split(':')
+    os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')  # before numpy loads (DESIGN.md)
     sys.argv = [name] + rest
     return getattr(importlib.import_module(module), func)()
 
