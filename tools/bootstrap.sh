@@ -40,11 +40,16 @@ if [ ! -x "$VENV/bin/python" ] ||
   rm -f "$STAMP"
 fi
 
+# pip install, without the warnings this machine's extra (absent) local indexes cause
+pip_quiet() {
+  "$VENV/bin/python" -m pip install --quiet "$@" 2>&1 | { grep -v "' is ignored: it is neither" || true; }
+}
+
 want=$(cat requirements.txt setup.py package.xml | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
   echo "installing the pinned requirements into $VENV (pybullet builds from source once, ~4 min)"
-  "$VENV/bin/python" -m pip install --quiet --upgrade pip
-  "$VENV/bin/python" -m pip install --quiet -r requirements.txt
-  "$VENV/bin/python" -m pip install --quiet --no-deps -e .
+  pip_quiet --upgrade pip
+  pip_quiet -r requirements.txt
+  pip_quiet --no-deps -e .
   echo "$want" > "$STAMP"
 fi
