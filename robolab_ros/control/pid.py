@@ -206,6 +206,7 @@ class PID:
         self._d_mode = None          # 'measurement' or 'error'
         self._e_last = None
         self._state_shape = None
+        self._dt_cached = None
         self.u_last = None
 
     @property
@@ -240,14 +241,17 @@ class PID:
     def update_error(self, error, dt):
         """One tick from the error e directly (2.28); the derivative acts on e."""
         dt = _dt(dt)
-        e = self._input('error', error)
+        e = np.array(self._input('error', error))     # a copy: it is kept as history
         return self._step(e, e, 'error', dt)
 
     def _input(self, name, value):
         arr = np.asarray(value, dtype=float)
-        if not np.all(np.isfinite(arr)):
+        if not np.isfinite(arr).all():
             raise InputError(f'{name} must be finite; got {arr.tolist()}')
-        if self._state_shape is None:
+        shape = self._state_shape
+        if shape is not None and (arr.shape == shape or arr.ndim == 0):
+            return arr                                   # the per-tick fast path
+        if shape is None:
             try:
                 shape = np.broadcast_shapes(self._shape, arr.shape)
             except ValueError:
@@ -258,40 +262,53 @@ class PID:
             self._state_shape = shape
             self._i = np.broadcast_to(self._i, shape).copy()
             self._d = np.broadcast_to(self._d, shape).copy()
-        elif np.broadcast_shapes(arr.shape, self._state_shape) != self._state_shape:
-            raise DimensionError(f'{name} has shape {arr.shape}; expected {self._state_shape} '
-                                 'as on the previous ticks')
+            return arr
+        try:
+            ok = np.broadcast_shapes(arr.shape, shape) == shape
+        except ValueError:
+            ok = False
+        if not ok:
+            raise DimensionError(f'{name} has shape {arr.shape}; expected {shape} as on the '
+                                 'previous ticks')
         return arr
 
     def _step(self, e, v, mode, dt):
         kp, ki, kd = self._kp, self._ki, self._kd
-        e = np.broadcast_to(e, self._state_shape)
-        v = np.broadcast_to(v, self._state_shape)
+        shape = self._state_shape
+        if e.shape != shape:
+            e = np.broadcast_to(e, shape)
+        if v.shape != shape:
+            v = np.broadcast_to(v, shape)
         if self._v_last is None or self._d_mode != mode:
-            d = np.zeros(self._state_shape)
+            d = np.zeros(shape)
         else:
-            d = (self.tau_f * self._d + (v - self._v_last)) / (self.tau_f + dt)
-        p_term = kp * e
-        d_term = kd * d
-        i_cand = self._i + ki * e * dt
-        v_unsat = p_term + i_cand + d_term
-        u = np.clip(v_unsat, self.u_min, self.u_max)
-        if self.anti_windup == 'clamp':
-            push = ki * e
-            hold = ((v_unsat > self.u_max) & (push > 0)) | ((v_unsat < self.u_min) & (push < 0))
-            i_new = np.where(hold, self._i, i_cand)
-            u = np.clip(p_term + i_new + d_term, self.u_min, self.u_max)
-        elif self.anti_windup == 'back_calculation':
-            gain = np.minimum(self.k_aw * dt, 1.0)
-            i_new = i_cand + gain * (u - v_unsat)
-        else:
-            i_new = i_cand
-        self._i = np.asarray(i_new, dtype=float).copy()
+            if dt != self._dt_cached:            # backward-Euler filter coefficients
+                self._dt_cached = dt
+                self._f_a = self.tau_f / (self.tau_f + dt)
+                self._f_b = 1.0 / (self.tau_f + dt)
+            d = self._f_a * self._d + self._f_b * (v - self._v_last)
+        ki_e = ki * e
+        i_cand = self._i + ki_e * dt
+        pd = kp * e + kd * d
+        v_unsat = pd + i_cand
+        u = np.minimum(np.maximum(v_unsat, self.u_min), self.u_max)
+        i_new = i_cand
+        if self.anti_windup != 'none':
+            excess = v_unsat - u                     # > 0 above u_max, < 0 below u_min
+            if excess.any():
+                if self.anti_windup == 'clamp':
+                    # hold the integrator where the error pushes further into saturation
+                    hold = ki_e * excess > 0
+                    i_new = np.where(hold, self._i, i_cand)
+                    u = np.minimum(np.maximum(pd + i_new, self.u_min), self.u_max)
+                else:                                # back-calculation
+                    i_new = i_cand - np.minimum(self.k_aw * dt, 1.0) * excess
+        self._i = i_new
         self._d = d
-        self._v_last = np.array(v, dtype=float)
+        self._v_last = v
         self._d_mode = mode
-        self._e_last = np.array(e, dtype=float)
-        out = float(u) if u.ndim == 0 else np.array(u)
+        self._e_last = e
+        out = float(u) if u.ndim == 0 else u
         self.u_last = out
         return out
 
