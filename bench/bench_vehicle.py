@@ -1,0 +1,80 @@
+"""Lateral vehicle control: compute time per control tick for each law (L10).
+
+Each row is one call of the law's ``update`` (the work a ``vehicle_lateral_controller`` tick
+does after parsing the messages), and the projection onto a dense path with
+:class:`~robolab_ros.vehicle.lateral.PathTracker`, alone and followed by the law.
+"""
+
+import math
+
+import numpy as np
+
+from bench.common import Table, time_us
+from robolab_ros.vehicle.bicycle import RACECAR
+from robolab_ros.vehicle.lateral import (
+    AutoSwitchController, LateralLQR, LateralLQRParams, Path, PathController,
+    PathControllerParams, PathTracker, PreviewController, PreviewParams, Stanley, StanleyParams,
+    SwitchParams, preview_offset)
+
+REPEAT = 3000
+
+
+def _circle_path(radius=3.0, n=2000):
+    th = np.linspace(0.0, 2 * math.pi * 0.95, n)
+    return Path.from_xy(radius * np.sin(th), radius * (1 - np.cos(th)))
+
+
+def run():
+    p = RACECAR
+    u, kappa = 2.0, 1 / 3.0
+    stanley = Stanley(StanleyParams(k=2.0, k_soft=0.5, wheelbase=p.lf, max_steer=p.max_steer))
+    path = PathController(PathControllerParams.from_vehicle(p, k_y=1.0, x_la=0.5))
+    preview = PreviewController(PreviewParams(k_ym=0.3, x_la=1.0, max_steer=p.max_steer))
+    switch = AutoSwitchController(path, preview, SwitchParams(max_steer=p.max_steer))
+    lqr = LateralLQR(p, LateralLQRParams(q=(10.0, 0.0, 1.0, 0.0), r=1.0,
+                                         speeds=(0.5, 1.0, 2.0, 3.0, 5.0)))
+    y_e, psi_e = 0.05, -0.02
+    state = {'k': 0}
+
+    def auto_switch():
+        # lane visible 9 ticks of 10: exercises both laws and the blending
+        state['k'] += 1
+        lane = (y_e, psi_e, kappa) if state['k'] % 10 else None
+        return switch.update(0.01, u, path_errors=lane,
+                             y_m=preview_offset(y_e, psi_e, kappa, 1.0))
+
+    laws = [
+        ('stanley (10.5)', lambda: stanley.update(y_e, psi_e, u, 0.01)),
+        ('path + feedforward (10.13)-(10.16)', lambda: path.update(y_e, psi_e, kappa, u, 0.01)),
+        ('preview (10.17)-(10.18)',
+         lambda: preview.update(preview_offset(y_e, psi_e, kappa, 1.0), 0.01)),
+        ('auto-switch path/preview (10.4.1)', auto_switch),
+        ('LQR, gain-scheduled (error model)',
+         lambda: lqr.update(y_e, 0.01, psi_e, -0.02, kappa, u, 0.01)),
+    ]
+    table = Table('Lateral control law, one tick (racecar, 2 m/s)',
+                  ['law', 'median (us)', 'p99 (us)'])
+    for name, fn in laws:
+        med, p99 = time_us(fn, REPEAT)
+        table.rows.append([name, med, p99])
+
+    trk = PathTracker(_circle_path(), search_ahead=1.0)
+    th = {'a': 0.0}
+
+    def track():
+        th['a'] = (th['a'] + 0.002) % (2 * math.pi * 0.9)
+        a = th['a']
+        return trk.update(3.05 * math.sin(a), 3.0 - 3.05 * math.cos(a), a)
+
+    def tick():
+        pr = track()
+        return path.update(pr.y_e, pr.psi_e, pr.curvature, u, 0.01)
+
+    proj = Table('Path projection (2000-point circle, 1 m search window)',
+                 ['step', 'median (us)', 'p99 (us)'])
+    for name, fn in (('PathTracker.update', track), ('PathTracker.update + path law', tick)):
+        trk.reset()
+        th['a'] = 0.0
+        med, p99 = time_us(fn, REPEAT)
+        proj.rows.append([name, med, p99])
+    return [table, proj]

@@ -1,0 +1,845 @@
+"""Lateral vehicle control (L10 10.2, 10.4): Stanley, path and preview control, LQR, projection.
+
+Conventions
+-----------
+Used by every function here and by the error model of :mod:`robolab_ros.vehicle.bicycle`:
+
+- ``y_e`` (m): signed lateral offset of the vehicle's reference point from the path, positive
+  when the vehicle is LEFT of the path (seen in the path's direction of travel).
+- ``psi_e`` (rad): heading error psi_vehicle - psi_path, wrapped to (-pi, pi].
+- ``kappa`` (1/m): path curvature, positive for a left (counter-clockwise) turn; R = 1/kappa.
+- ``delta`` (rad): road-wheel steering angle, positive to the left.
+- ``u`` (m/s): forward speed.
+
+The notes define y_e = y_des - y (10.3) and psi_e = psi_des - psi (10.4), the negatives of
+these. Every law keeps the notes' gains positive and flips the sign of the error terms:
+Stanley (10.5) delta = -psi_e - atan(k y_e / u); the path controller (10.15)-(10.16)
+delta = -k_y (y_e + x_la psi_e) + delta_ff; the preview controller (10.17)
+delta = -k_ym y_m.
+
+Every law returns a :class:`SteerCommand`: delta clipped to +-max_steer, the unclipped value
+and a ``saturated`` flag, so that no clipping goes unreported.
+
+Example
+-------
+Stanley with k = 2.5 1/s, 1 m/s softening, vehicle 0.1 m left of a straight path and aligned
+with it at 2 m/s: steer right by atan(2.5 * 0.1 / 3).
+
+>>> cmd = stanley_steer(StanleyParams(k=2.5, k_soft=1.0, wheelbase=0.325, max_steer=0.6),
+...                     y_e=0.1, psi_e=0.0, u=2.0)
+>>> round(cmd.delta, 6), cmd.saturated
+(-0.083141, False)
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from robolab_ros.errors import DimensionError, InputError, check_finite
+
+G = 9.81
+
+
+# ---------------------------------------------------------------------------------------------
+# shared pieces
+# ---------------------------------------------------------------------------------------------
+
+def wrap_angle(a):
+    """Wrap an angle (rad) to (-pi, pi]."""
+    w = math.remainder(float(a), 2.0 * math.pi)
+    return math.pi if w == -math.pi else w
+
+
+@dataclass(frozen=True)
+class SteerCommand:
+    """The output of a lateral control law.
+
+    Attributes
+    ----------
+    delta : float
+        Steering angle (rad), clipped to +-max_steer.
+    delta_unclipped : float
+        The law's value before clipping (rad).
+    saturated : bool
+        True when the clip was active.
+    delta_fb, delta_ff : float
+        Feedback and feedforward parts of ``delta_unclipped`` (rad) (10.11).
+    mode : str
+        The law that produced it: 'stanley', 'path', 'preview', 'lqr', 'hold'.
+    """
+
+    delta: float
+    delta_unclipped: float
+    saturated: bool
+    delta_fb: float
+    delta_ff: float
+    mode: str
+
+
+def _command(delta_fb, delta_ff, max_steer, mode):
+    raw = float(delta_fb + delta_ff)
+    delta = min(max(raw, -max_steer), max_steer)
+    return SteerCommand(delta=delta, delta_unclipped=raw, saturated=delta != raw,
+                        delta_fb=float(delta_fb), delta_ff=float(delta_ff), mode=mode)
+
+
+def _check_params(obj, positive=(), nonneg=()):
+    name = type(obj).__name__
+    for f in positive + nonneg:
+        val = getattr(obj, f)
+        check_finite(f'{name}.{f}', val)
+        if f in positive and not val > 0:
+            raise InputError(f'{name}.{f} must be > 0; got {val}')
+        if f in nonneg and val < 0:
+            raise InputError(f'{name}.{f} must be >= 0; got {val}')
+
+
+def _finite(**values):
+    for k, v in values.items():
+        if not math.isfinite(v):
+            raise InputError(f'{k} must be finite; got {v}')
+
+
+# ---------------------------------------------------------------------------------------------
+# Stanley (10.5, corrected)
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StanleyParams:
+    """Gains of the Stanley law (10.5).
+
+    Attributes
+    ----------
+    k : float
+        Cross-track gain (1/s): k y_e / u is an angle.
+    k_soft : float
+        Softening speed (m/s) added to u, so the law is defined (and bounded) at u -> 0.
+    wheelbase : float
+        Distance (m) from the pose's reference point to the front axle, where Stanley measures
+        y_e (:meth:`Stanley.front_axle`).
+    max_steer : float
+        Steering limit (rad).
+    """
+
+    k: float
+    k_soft: float
+    wheelbase: float
+    max_steer: float
+
+    def __post_init__(self):
+        _check_params(self, positive=('k', 'k_soft', 'max_steer'), nonneg=('wheelbase',))
+
+
+def stanley_steer(params, y_e, psi_e, u):
+    """The Stanley law (10.5), corrected: delta = -psi_e - atan(k y_e / (k_soft + |u|)).
+
+    The notes print y_e in the denominator (DESIGN.md erratum); the speed belongs there, with
+    the softening speed added. Signs follow this module's conventions.
+
+    Parameters
+    ----------
+    params : StanleyParams
+    y_e : float
+        Lateral offset of the FRONT AXLE from the path (m), left positive.
+    psi_e : float
+        Heading error psi - psi_path (rad).
+    u : float
+        Forward speed (m/s).
+    """
+    _finite(y_e=y_e, psi_e=psi_e, u=u)
+    fb = -wrap_angle(psi_e) - math.atan(params.k * y_e / (params.k_soft + abs(u)))
+    return _command(fb, 0.0, params.max_steer, 'stanley')
+
+
+class Stanley:
+    """Stanley steering (10.5) as a controller object (stateless; ``reset`` does nothing)."""
+
+    def __init__(self, params):
+        if not isinstance(params, StanleyParams):
+            raise InputError(f'params must be StanleyParams; got {type(params).__name__}')
+        self.params = params
+
+    def reset(self):
+        """No state to reset."""
+
+    def front_axle(self, x, y, psi):
+        """Front-axle point (m) of a pose (x, y, psi) referenced ``wheelbase`` behind it."""
+        L = self.params.wheelbase
+        return x + L * math.cos(psi), y + L * math.sin(psi)
+
+    def update(self, y_e, psi_e, u, dt=0.0):
+        """Steering command for front-axle errors y_e (m), psi_e (rad) at speed u (m/s)."""
+        return stanley_steer(self.params, y_e, psi_e, u)
+
+
+# ---------------------------------------------------------------------------------------------
+# path controller with feedforward (10.11)-(10.16)
+# ---------------------------------------------------------------------------------------------
+
+def curvature_feedforward(kappa, u, wheelbase, k_us, g=G):
+    """Steady-state cornering steer (rad) of (10.14): (L + K_us u^2 / g) kappa.
+
+    (L / u + K_us u / g) psi_ref_dot with psi_ref_dot = u kappa; the notes drop the g
+    (DESIGN.md erratum). K_us (rad) from (9.54) or identified from circle runs.
+    """
+    return (wheelbase + k_us * u * u / g) * kappa
+
+
+@dataclass(frozen=True)
+class PathControllerParams:
+    """Gains of the path controller (10.15)-(10.16) and its feedforward (10.13)-(10.14).
+
+    Attributes
+    ----------
+    k_y : float
+        Lateral-error gain k_ye (rad/m).
+    x_la : float
+        Look-ahead distance (m); the heading gain is k_psi = k_y x_la (10.16).
+    wheelbase : float
+        L (m) of (10.14).
+    k_us : float
+        Understeer gradient (rad) of (10.14).
+    max_steer : float
+        Steering limit (rad).
+    beta_lr, beta_k : float
+        Steady-state sideslip model beta_ss = (beta_lr - beta_k u^2) kappa (rad) for the
+        sideslip term of (10.13), delta_ff = delta_ssc - k_psi beta_ssc; for the linear
+        bicycle beta_lr = lr (m) and beta_k = m lf / (L C_alpha_r) (s^2/m). Both 0 (the
+        default) gives the camera-only (10.14), which ignores the sideslip as the notes say is
+        common; with x_la > 0 the steady lateral error on a curve is then x_la beta_ss, not 0.
+    g : float
+        m/s^2.
+    """
+
+    k_y: float
+    x_la: float
+    wheelbase: float
+    k_us: float
+    max_steer: float
+    beta_lr: float = 0.0
+    beta_k: float = 0.0
+    g: float = G
+
+    def __post_init__(self):
+        _check_params(self, positive=('k_y', 'wheelbase', 'max_steer', 'g'),
+                      nonneg=('x_la', 'beta_lr', 'beta_k'))
+        check_finite('PathControllerParams.k_us', self.k_us)
+
+    @classmethod
+    def from_vehicle(cls, vehicle, k_y, x_la, sideslip_feedforward=True, max_steer=None):
+        """Parameters for ``vehicle`` (a :class:`~robolab_ros.vehicle.bicycle.VehicleParams`):
+        its L, K_us, steering limit and, with ``sideslip_feedforward``, its beta_ss model."""
+        bl, bk = 0.0, 0.0
+        if sideslip_feedforward:
+            bl = vehicle.lr
+            bk = vehicle.m * vehicle.lf / (vehicle.L * vehicle.c_alpha_r)
+        return cls(k_y=k_y, x_la=x_la, wheelbase=vehicle.L, k_us=vehicle.K_us,
+                   max_steer=vehicle.max_steer if max_steer is None else max_steer,
+                   beta_lr=bl, beta_k=bk, g=vehicle.g)
+
+    @property
+    def k_psi(self):
+        """Heading-error gain k_psi = k_y x_la (rad/rad) of (10.16)."""
+        return self.k_y * self.x_la
+
+
+def path_feedforward(params, kappa, u):
+    """Feedforward (rad) of (10.13): (10.14) minus k_psi beta_ss (the sideslip term is zero
+    unless the params carry a sideslip model)."""
+    beta_ss = (params.beta_lr - params.beta_k * u * u) * kappa
+    return curvature_feedforward(kappa, u, params.wheelbase, params.k_us, params.g) \
+        - params.k_psi * beta_ss
+
+
+def path_steer(params, y_e, psi_e, kappa, u):
+    """The path controller (10.15)-(10.16) with feedforward (10.13)-(10.14).
+
+    delta = -k_y (y_e + x_la psi_e) + delta_ff: the lateral error is taken at a virtual point
+    x_la ahead of the reference point. With the sideslip term in delta_ff the steady-state
+    lateral error on a constant-radius curve of the linear bicycle is zero (10.4).
+
+    Parameters
+    ----------
+    params : PathControllerParams
+    y_e : float
+        Lateral offset of the CoG from the path (m), left positive.
+    psi_e : float
+        psi - psi_path (rad).
+    kappa : float
+        Path curvature at the projection (1/m).
+    u : float
+        Forward speed (m/s).
+    """
+    _finite(y_e=y_e, psi_e=psi_e, kappa=kappa, u=u)
+    fb = -params.k_y * (y_e + params.x_la * wrap_angle(psi_e))
+    return _command(fb, path_feedforward(params, kappa, u), params.max_steer, 'path')
+
+
+class PathController:
+    """The path controller (10.15)-(10.16) as a controller object (stateless)."""
+
+    def __init__(self, params):
+        if not isinstance(params, PathControllerParams):
+            raise InputError(f'params must be PathControllerParams; got {type(params).__name__}')
+        self.params = params
+
+    def reset(self):
+        """No state to reset."""
+
+    def update(self, y_e, psi_e, kappa, u, dt=0.0):
+        """Steering command from y_e (m), psi_e (rad), kappa (1/m), u (m/s)."""
+        return path_steer(self.params, y_e, psi_e, kappa, u)
+
+
+# ---------------------------------------------------------------------------------------------
+# single-point preview (10.17)-(10.18)
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PreviewParams:
+    """Gain of the single-point preview controller (10.17).
+
+    Attributes
+    ----------
+    k_ym : float
+        Gain on the look-ahead lateral error (rad/m).
+    x_la : float
+        Look-ahead distance (m) at which y_m is measured (e.g. the headway to the lead
+        vehicle); used by :func:`preview_offset`.
+    max_steer : float
+        Steering limit (rad).
+    """
+
+    k_ym: float
+    x_la: float
+    max_steer: float
+
+    def __post_init__(self):
+        _check_params(self, positive=('k_ym', 'x_la', 'max_steer'))
+
+
+def preview_offset(y_e, psi_e, kappa, x_la):
+    """Look-ahead lateral error y_m (m) of (10.18): y_e + x_la sin(psi_e) + y_road.
+
+    The vehicle's look-ahead point x_la ahead, relative to the road at that distance; y_road =
+    -kappa x_la^2 / 2 is the road's own lateral offset there (the notes' y_road, with this
+    module's signs: a left curve puts the road to the left, making y_m negative).
+    """
+    return y_e + x_la * math.sin(psi_e) - 0.5 * kappa * x_la * x_la
+
+
+def preview_offset_from_target(target_y_body):
+    """y_m (m) from a measured target's lateral position in the vehicle frame (m, left +).
+
+    The radar/camera fusion of 10.4.1 measures the lead vehicle at (x, y) in ``base_link``;
+    the vehicle's look-ahead point is left of the target by -y.
+    """
+    return -float(target_y_body)
+
+
+def preview_steer(params, y_m):
+    """The single-point preview law (10.17): delta = -k_ym y_m, no feedforward (10.4.3)."""
+    _finite(y_m=y_m)
+    return _command(-params.k_ym * y_m, 0.0, params.max_steer, 'preview')
+
+
+class PreviewController:
+    """The single-point preview controller (10.17)-(10.18) (stateless)."""
+
+    def __init__(self, params):
+        if not isinstance(params, PreviewParams):
+            raise InputError(f'params must be PreviewParams; got {type(params).__name__}')
+        self.params = params
+
+    def reset(self):
+        """No state to reset."""
+
+    def update(self, y_m, dt=0.0):
+        """Steering command from the look-ahead lateral error y_m (m)."""
+        return preview_steer(self.params, y_m)
+
+
+# ---------------------------------------------------------------------------------------------
+# bumpless automatic switch between path and preview control (10.4.1)
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SwitchParams:
+    """Switching logic between path and preview control (10.4.1).
+
+    Attributes
+    ----------
+    t_return : float
+        Hysteresis (s): path measurements must be available without a gap for this long
+        before control returns from preview to path. Loss of the path measurements switches
+        to preview at once (there is nothing to compute the path law from).
+    t_blend : float
+        Bumpless transfer (s): at a switch the difference between the last command and the
+        new law's first value is kept as an offset that fades linearly to zero over t_blend.
+    max_steer : float
+        Steering limit (rad).
+    """
+
+    t_return: float = 0.5
+    t_blend: float = 0.5
+    max_steer: float = 0.6
+
+    def __post_init__(self):
+        _check_params(self, positive=('max_steer',), nonneg=('t_return', 't_blend'))
+
+
+class AutoSwitchController:
+    """Path control when the lane is measured, preview control otherwise; bumpless, hysteretic.
+
+    Modes: 'path', 'preview', and 'hold' (neither measurement: the last command is held and
+    reported as such). The returned command's ``mode`` names the active law; ``switches``
+    counts mode changes.
+
+    Parameters
+    ----------
+    path : PathController
+    preview : PreviewController
+    params : SwitchParams
+    """
+
+    def __init__(self, path, preview, params=SwitchParams()):
+        if not isinstance(path, PathController) or not isinstance(preview, PreviewController):
+            raise InputError('AutoSwitchController needs a PathController and a '
+                             f'PreviewController; got {type(path).__name__}, '
+                             f'{type(preview).__name__}')
+        self.path, self.preview, self.params = path, preview, params
+        self.reset()
+
+    def reset(self):
+        """Forget the mode, the offset and the timers."""
+        self.mode = None
+        self.switches = 0
+        self._t_path_ok = 0.0
+        self._offset0 = 0.0
+        self._t_since_switch = math.inf
+        self._last = None
+
+    @property
+    def blend_offset(self):
+        """The bumpless-transfer offset (rad) being added to the active law now."""
+        tb = self.params.t_blend
+        if tb <= 0 or self._t_since_switch >= tb:
+            return 0.0
+        return self._offset0 * (1.0 - self._t_since_switch / tb)
+
+    def _choose(self, path_ok, preview_ok):
+        if self.mode == 'path':
+            if path_ok:
+                return 'path'
+            return 'preview' if preview_ok else 'hold'
+        if self.mode == 'preview':
+            if path_ok and (self._t_path_ok >= self.params.t_return or not preview_ok):
+                return 'path'
+            return 'preview' if preview_ok else 'hold'
+        # first tick or hold
+        if path_ok:
+            return 'path'
+        return 'preview' if preview_ok else 'hold'
+
+    def update(self, dt, u, path_errors=None, y_m=None):
+        """One control tick.
+
+        Parameters
+        ----------
+        dt : float
+            Time since the previous tick (s).
+        u : float
+            Forward speed (m/s).
+        path_errors : tuple (y_e, psi_e, kappa) or None
+            Lane measurements (m, rad, 1/m); None when the lane is not visible.
+        y_m : float or None
+            Look-ahead lateral error (m) (e.g. :func:`preview_offset_from_target`); None when
+            no preceding vehicle is measured.
+        """
+        check_finite('dt (s)', dt)
+        path_ok, preview_ok = path_errors is not None, y_m is not None
+        self._t_path_ok = self._t_path_ok + dt if path_ok else 0.0
+        self._t_since_switch += dt
+        mode = self._choose(path_ok, preview_ok)
+        if mode == 'path':
+            law = self.path.update(*path_errors, u, dt)
+        elif mode == 'preview':
+            law = self.preview.update(y_m, dt)
+        else:
+            law = None
+        if mode != self.mode:
+            if self.mode is not None:
+                self.switches += 1
+            if law is not None and self._last is not None:
+                self._offset0 = self._last.delta - law.delta_unclipped
+                self._t_since_switch = 0.0
+            self.mode = mode
+        if law is None:
+            last = 0.0 if self._last is None else self._last.delta
+            cmd = _command(last, 0.0, self.params.max_steer, 'hold')
+        else:
+            cmd = _command(law.delta_fb + self.blend_offset, law.delta_ff,
+                           self.params.max_steer, mode)
+        self._last = cmd
+        return cmd
+
+
+# ---------------------------------------------------------------------------------------------
+# LQR on the error model, gain-scheduled in u
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LateralLQRParams:
+    """Weights and speed grid of the gain-scheduled LQR on the error model (10.3)-(10.10).
+
+    Attributes
+    ----------
+    q : tuple of 4 floats
+        Diagonal state weights on (y_e, y_e_dot, psi_e, psi_e_dot) (1/m^2, s^2/m^2, 1/rad^2,
+        s^2/rad^2).
+    r : float
+        Steering weight (1/rad^2).
+    speeds : tuple of floats
+        Increasing speed grid (m/s, > 0) at which the gains are computed (at configure time);
+        between grid points they are interpolated linearly, outside it held at the end values.
+    max_steer : float
+        Steering limit (rad).
+    """
+
+    q: tuple = (1.0, 0.0, 1.0, 0.0)
+    r: float = 1.0
+    speeds: tuple = (1.0, 2.0, 4.0, 7.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
+    max_steer: float = 0.6
+
+    def __post_init__(self):
+        q = np.asarray(self.q, dtype=float)
+        if q.shape != (4,) or not np.all(np.isfinite(q)) or np.any(q < 0):
+            raise InputError(f'LateralLQRParams.q must be 4 finite weights >= 0; got {self.q}')
+        sp = np.asarray(self.speeds, dtype=float)
+        if sp.ndim != 1 or sp.size < 1 or not np.all(np.isfinite(sp)) or np.any(sp <= 0) \
+                or np.any(np.diff(sp) <= 0):
+            raise InputError('LateralLQRParams.speeds must be increasing speeds > 0 (m/s); '
+                             f'got {self.speeds}')
+        _check_params(self, positive=('r', 'max_steer'))
+
+
+def error_rates(v, r, u, psi_e, kappa, y_e=0.0):
+    """Error rates (y_e_dot (m/s), psi_e_dot (rad/s)) from the vehicle's velocity (10.9)-(10.10).
+
+    Exact path-frame kinematics: y_e_dot = u sin(psi_e) + v cos(psi_e) and
+    psi_e_dot = r - kappa s_dot, s_dot = (u cos(psi_e) - v sin(psi_e)) / (1 - kappa y_e);
+    to first order y_e_dot = v + u psi_e, psi_e_dot = r - u kappa.
+    """
+    s_dot = (u * math.cos(psi_e) - v * math.sin(psi_e)) / (1.0 - kappa * y_e)
+    return u * math.sin(psi_e) + v * math.cos(psi_e), r - kappa * s_dot
+
+
+class LateralLQR:
+    """State-feedback LQR on the error model, delta = -K(u) x + delta_ff, scheduled in u.
+
+    The gains K(u) (1x4) on x = (y_e, y_e_dot, psi_e, psi_e_dot) come from the L2 LQR
+    (:func:`robolab_ros.control.lqr.lqr`) on (A(u), B1) of
+    :func:`robolab_ros.vehicle.bicycle.error_model_lpv` at each grid speed. The feedforward is
+    (10.13) with the LQR's heading gain: delta_ss(kappa, u) - K_3 beta_ss, which makes the
+    steady lateral error on a constant-radius curve zero.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+    params : LateralLQRParams
+    """
+
+    def __init__(self, vehicle, params=LateralLQRParams()):
+        from robolab_ros.control.lqr import lqr
+        from robolab_ros.vehicle.bicycle import error_model_lpv
+
+        self.vehicle, self.params = vehicle, params
+        lpv = error_model_lpv(vehicle)
+        Q = np.diag(np.asarray(params.q, dtype=float))
+        R = np.array([[float(params.r)]])
+        self.speeds = np.asarray(params.speeds, dtype=float)
+        gains, cl = [], []
+        for u in self.speeds:
+            A, B1, _ = lpv.matrices(u)
+            res = lqr(A, B1, Q, R)
+            gains.append(np.asarray(res.K, dtype=float).reshape(4))
+            cl.append(np.asarray(res.closed_loop_eigenvalues))
+        self.gains = np.array(gains)
+        self.closed_loop_eigenvalues = cl
+
+    def reset(self):
+        """No state to reset."""
+
+    def gain(self, u):
+        """K(u) (4,), linearly interpolated on the speed grid, held outside it."""
+        sp = self.speeds
+        if u <= sp[0]:
+            return self.gains[0].copy()
+        if u >= sp[-1]:
+            return self.gains[-1].copy()
+        i = int(np.searchsorted(sp, u)) - 1
+        w = (u - sp[i]) / (sp[i + 1] - sp[i])
+        return (1.0 - w) * self.gains[i] + w * self.gains[i + 1]
+
+    def feedforward(self, kappa, u, K=None):
+        """delta_ff (rad) = (L + K_us u^2 / g) kappa - K_3 beta_ss(kappa, u) (10.13)-(10.14)."""
+        p = self.vehicle
+        K = self.gain(u) if K is None else K
+        beta_ss = (p.lr - p.m * p.lf * u * u / (p.L * p.c_alpha_r)) * kappa
+        return curvature_feedforward(kappa, u, p.L, p.K_us, p.g) - K[2] * beta_ss
+
+    def update(self, y_e, y_e_dot, psi_e, psi_e_dot, kappa, u, dt=0.0):
+        """Steering command from the errors and their rates (m, m/s, rad, rad/s) (see
+        :func:`error_rates`), the curvature kappa (1/m) and the speed u (m/s)."""
+        _finite(y_e=y_e, y_e_dot=y_e_dot, psi_e=psi_e, psi_e_dot=psi_e_dot, kappa=kappa, u=u)
+        K = self.gain(u)
+        x = np.array([y_e, y_e_dot, wrap_angle(psi_e), psi_e_dot])
+        return _command(-float(K @ x), self.feedforward(kappa, u, K), self.params.max_steer,
+                        'lqr')
+
+
+# ---------------------------------------------------------------------------------------------
+# paths and the projection of the vehicle onto them
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """A reference path as a polyline with headings and curvature.
+
+    Attributes
+    ----------
+    x, y : ndarray (N,)
+        Points (m) in the path's frame (``odom``), N >= 2, consecutive points distinct.
+    heading : ndarray (N,)
+        Tangent direction (rad).
+    curvature : ndarray (N,)
+        kappa (1/m), left positive.
+    s : ndarray (N,)
+        Arc length (m), strictly increasing.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    curvature: np.ndarray
+    s: np.ndarray
+
+    def __post_init__(self):
+        arrays = {}
+        for f in ('x', 'y', 'heading', 'curvature', 's'):
+            a = np.asarray(getattr(self, f), dtype=float)
+            if a.ndim != 1:
+                raise DimensionError(f'Path.{f} must be 1-D; got shape {a.shape}')
+            check_finite(f'Path.{f}', a)
+            arrays[f] = a
+            object.__setattr__(self, f, a)
+        n = {f: a.size for f, a in arrays.items()}
+        if len(set(n.values())) != 1:
+            raise DimensionError(f'Path arrays must have equal lengths; got {n}')
+        if arrays['x'].size < 2:
+            raise InputError(f'Path needs at least 2 points; got {arrays["x"].size}')
+        if np.any(np.diff(arrays['s']) <= 0):
+            i = int(np.argmax(np.diff(arrays['s']) <= 0))
+            raise InputError(f'Path.s must be strictly increasing (m); s[{i}] = '
+                             f'{arrays["s"][i]}, s[{i + 1}] = {arrays["s"][i + 1]}')
+        seg = np.hypot(np.diff(arrays['x']), np.diff(arrays['y']))
+        if np.any(seg < 1e-9):
+            i = int(np.argmax(seg < 1e-9))
+            raise InputError(f'Path points {i} and {i + 1} coincide at '
+                             f'({arrays["x"][i]}, {arrays["y"][i]}) m')
+
+    @classmethod
+    def from_xy(cls, x, y):
+        """A path through the points (m) with chord arc length, finite-difference heading and
+        curvature kappa = (x' y'' - y' x'') / (x'^2 + y'^2)^1.5."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        if x.shape != y.shape or x.ndim != 1 or x.size < 2:
+            raise DimensionError(f'x and y must be equal 1-D arrays of >= 2 points; got '
+                                 f'{x.shape}, {y.shape}')
+        check_finite('x, y', np.concatenate([x, y]))
+        seg = np.hypot(np.diff(x), np.diff(y))
+        if np.any(seg < 1e-9):
+            i = int(np.argmax(seg < 1e-9))
+            raise InputError(f'points {i} and {i + 1} coincide at ({x[i]}, {y[i]}) m')
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        if x.size == 2:
+            h = math.atan2(y[1] - y[0], x[1] - x[0])
+            return cls(x, y, np.full(2, h), np.zeros(2), s)
+        dx, dy = np.gradient(x, s), np.gradient(y, s)
+        ddx, ddy = np.gradient(dx, s), np.gradient(dy, s)
+        heading = np.unwrap(np.arctan2(dy, dx))
+        kappa = (dx * ddy - dy * ddx) / np.power(dx * dx + dy * dy, 1.5)
+        return cls(x, y, heading, kappa, s)
+
+    @property
+    def length(self):
+        """Total arc length (m)."""
+        return float(self.s[-1])
+
+    def sample(self, s):
+        """(x, y, heading, curvature) at arc length s (m), clamped to [0, length]."""
+        s = min(max(float(s), 0.0), self.length)
+        i = int(np.clip(np.searchsorted(self.s, s, side='right') - 1, 0, self.s.size - 2))
+        t = (s - self.s[i]) / (self.s[i + 1] - self.s[i])
+        return (self.x[i] + t * (self.x[i + 1] - self.x[i]),
+                self.y[i] + t * (self.y[i + 1] - self.y[i]),
+                self.heading[i] + t * wrap_angle(self.heading[i + 1] - self.heading[i]),
+                self.curvature[i] + t * (self.curvature[i + 1] - self.curvature[i]))
+
+
+@dataclass(frozen=True)
+class PathProjection:
+    """The vehicle's projection onto the path (one :meth:`PathTracker.update`).
+
+    Attributes
+    ----------
+    s : float
+        Arc length of the projection (m), never decreasing between updates, in [0, length].
+    index : int
+        Segment index i (the projection lies between points i and i+1).
+    x, y : float
+        Foot point (m) (on the extension of the first / last segment before the start / past
+        the end).
+    heading, curvature : float
+        Path tangent (rad) and curvature (1/m) there.
+    y_e : float
+        Signed lateral offset (m), left of the path positive.
+    psi_e : float
+        psi - heading (rad), wrapped to (-pi, pi].
+    at_end : bool
+        The projection reached the last point (within the tracker's end tolerance) or passed it.
+    distance_to_end : float
+        length - s (m), >= 0.
+    distance_past_end : float
+        How far (m) beyond the last point the vehicle's projection lies on the extended last
+        segment (0 until the end is passed).
+    """
+
+    s: float
+    index: int
+    x: float
+    y: float
+    heading: float
+    curvature: float
+    y_e: float
+    psi_e: float
+    at_end: bool
+    distance_to_end: float
+    distance_past_end: float
+
+
+class PathTracker:
+    """Nearest point on a polyline path that never jumps backwards and handles the path's end.
+
+    Each update searches the segments from the previous projection forward, over at most
+    ``search_ahead`` metres of arc, and takes the FIRST local minimum of the distance (not the
+    global one), so a path that comes back near itself (a hairpin, a figure of eight) is not
+    short-cut, and the projection's arc length s never decreases (when the vehicle backs up
+    it stays at the last s). Before the first point and past the last one the errors are
+    taken against the extended end segments.
+
+    Parameters
+    ----------
+    path : Path
+    search_ahead : float
+        Arc length (m) searched ahead of the last projection per update; make it larger than
+        the distance travelled per update.
+    end_tolerance : float
+        Distance to the end (m) at which ``at_end`` becomes true.
+    """
+
+    def __init__(self, path, search_ahead=5.0, end_tolerance=0.05):
+        if not isinstance(path, Path):
+            raise InputError(f'path must be a Path; got {type(path).__name__}')
+        _finite(search_ahead=search_ahead, end_tolerance=end_tolerance)
+        if not search_ahead > 0 or end_tolerance < 0:
+            raise InputError('search_ahead (m) must be > 0 and end_tolerance (m) >= 0; got '
+                             f'{search_ahead}, {end_tolerance}')
+        self.path = path
+        self.search_ahead = float(search_ahead)
+        self.end_tolerance = float(end_tolerance)
+        p = path
+        self._ax, self._ay = p.x[:-1], p.y[:-1]
+        self._dx, self._dy = np.diff(p.x), np.diff(p.y)
+        self._len2 = self._dx ** 2 + self._dy ** 2
+        self._seg_len = np.sqrt(self._len2)
+        self.reset()
+
+    def reset(self, s0=0.0):
+        """Restart the search at arc length ``s0`` (m); ``None`` starts with a global nearest
+        search on the first update (for a vehicle placed anywhere along the path)."""
+        self._global = s0 is None
+        s0 = 0.0 if s0 is None else min(max(float(s0), 0.0), self.path.length)
+        self._i = int(np.clip(np.searchsorted(self.path.s, s0, side='right') - 1, 0,
+                              self.path.s.size - 2))
+        self._s = s0
+
+    @property
+    def s(self):
+        """Arc length (m) of the last projection."""
+        return self._s
+
+    def _project(self, idx, px, py):
+        """Clamped segment parameters t, foot points and distances for segments ``idx``."""
+        t = ((px - self._ax[idx]) * self._dx[idx] + (py - self._ay[idx]) * self._dy[idx]) \
+            / self._len2[idx]
+        t = np.clip(t, 0.0, 1.0)
+        fx = self._ax[idx] + t * self._dx[idx]
+        fy = self._ay[idx] + t * self._dy[idx]
+        return t, np.hypot(px - fx, py - fy)
+
+    def update(self, x, y, psi):
+        """Project the vehicle's reference point (x, y) (m) with heading psi (rad).
+
+        Returns
+        -------
+        PathProjection
+        """
+        _finite(x=x, y=y, psi=psi)
+        p, n_seg = self.path, self.path.s.size - 1
+        if self._global:
+            t, d = self._project(np.arange(n_seg), x, y)
+            self._i = int(np.argmin(d))
+            self._s = float(p.s[self._i] + t[self._i] * self._seg_len[self._i])
+            self._global = False
+        i0 = self._i
+        i1 = int(np.searchsorted(p.s, p.s[i0] + self.search_ahead, side='right'))
+        idx = np.arange(i0, min(max(i1, i0 + 1), n_seg))
+        t, d = self._project(idx, x, y)
+        # first local minimum of the distance along the path
+        rising = np.nonzero(d[1:] > d[:-1] + 1e-12)[0]
+        j = int(rising[0]) if rising.size else int(idx.size - 1)
+        i, ti = int(idx[j]), float(t[j])
+        s_new = float(p.s[i] + ti * self._seg_len[i])
+        if s_new < self._s:  # never backwards
+            i, s_new = self._i, self._s
+            ti = (s_new - p.s[i]) / self._seg_len[i]
+        self._i, self._s = i, s_new
+        # errors against the segment line (extended beyond the path's ends)
+        t_line = ((x - self._ax[i]) * self._dx[i] + (y - self._ay[i]) * self._dy[i]) \
+            / self._len2[i]
+        past_end = 0.0
+        if i == n_seg - 1 and t_line > 1.0:
+            ti = t_line
+            past_end = (t_line - 1.0) * self._seg_len[i]
+        elif i == 0 and t_line < 0.0 and self._s == 0.0:
+            ti = t_line
+        fx = self._ax[i] + ti * self._dx[i]
+        fy = self._ay[i] + ti * self._dy[i]
+        tx, ty = self._dx[i] / self._seg_len[i], self._dy[i] / self._seg_len[i]
+        y_e = tx * (y - fy) - ty * (x - fx)
+        tc = min(max(ti, 0.0), 1.0)
+        heading = p.heading[i] + tc * wrap_angle(p.heading[i + 1] - p.heading[i])
+        kappa = p.curvature[i] + tc * (p.curvature[i + 1] - p.curvature[i])
+        to_end = max(p.length - self._s, 0.0)
+        return PathProjection(s=self._s, index=i, x=float(fx), y=float(fy),
+                              heading=float(wrap_angle(heading)), curvature=float(kappa),
+                              y_e=float(y_e), psi_e=wrap_angle(psi - heading),
+                              at_end=bool(to_end <= self.end_tolerance or past_end > 0),
+                              distance_to_end=to_end, distance_past_end=past_end)
+
+    def point_ahead(self, distance):
+        """(x, y, heading, curvature) of the path ``distance`` (m) ahead of the last projection
+        (clamped at the end), e.g. the target of the preview controller."""
+        return self.path.sample(self._s + float(distance))
