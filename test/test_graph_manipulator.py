@@ -134,17 +134,19 @@ def test_bad_commands_are_dropped_and_last_valid_kept():
 def test_killed_controller_is_reported_and_plant_holds(graph):
     launched, probe = graph()
     pids = launched.pids()
+    probe.record(Float64MultiArray, '/forward_position_controller/commands')
+    # Kill it mid-run: once it is commanding the plant.
+    assert wait_for(lambda: len(probe.messages('/forward_position_controller/commands')) > 50,
+                    60), launched.output()
     q_before = np.array(probe.messages('/joint_states')[-1].position)
     os.kill(pids['joint_controller'], signal.SIGKILL)
     assert launched.wait_line('joint_controller exited with code -9', 15), launched.output()
-    time.sleep(0.5)
+    assert launched.wait_line('holding position', 15), launched.output()
     probe.clear('/joint_states')
-    time.sleep(2.0)  # past the 0.5 s command timeout: the plant holds position
-    msgs = probe.messages('/joint_states')
-    assert len(msgs) > 100 and alive(pids['manipulator_plant'])
-    q = np.array([m.position for m in msgs])
-    assert np.max(np.abs(q - q_before)) < 5e-3
-    assert 'holding position' in launched.output()
+    assert wait_for(lambda: len(probe.messages('/joint_states')) > 500, 30), launched.output()
+    assert alive(pids['manipulator_plant'])
+    q = np.array([m.position for m in probe.messages('/joint_states')])
+    assert np.max(np.abs(q - q_before)) < 5e-3, 'the plant holds the arm where it was'
     t0 = time.monotonic()
     code = launched.interrupt()       # Ctrl-C
     assert code is not None and time.monotonic() - t0 < 6.0
