@@ -167,13 +167,21 @@ def test_exit_on_failure_stops_the_graph(graph):
     assert not alive(pids['manipulator_plant'])
 
 
-def test_duration_ends_the_run_in_graph_time(graph):
-    launched, probe = graph('--duration', '2.0')
-    code = launched.proc.wait(60)
-    assert code == 0, launched.output()
-    assert 'stopping (duration)' in launched.output()
-    t = [stamp(m) for m in probe.messages('/joint_states')]
-    # The launcher stops the graph at 2.0 s of sim time; the plant (at real time) runs on
-    # for as long as it takes to receive SIGINT and stop (0.2 s here, more under load).
-    assert 2.0 <= t[-1] < 3.5
-    assert not any(alive(p) for p in launched.pids().values())
+def test_duration_ends_the_run_in_graph_time():
+    d = reserve_domain_id()
+    probe = Probe(d)
+    probe.record(JointState, '/joint_states')
+    launched = Launched(['manipulator', '--domain-id', str(d), '--duration', '6.0'], ros_env(d))
+    try:
+        code = launched.proc.wait(90)
+        assert code == 0, launched.output()
+        assert 'stopping (duration)' in launched.output()
+        t = [stamp(m) for m in probe.messages('/joint_states')]
+        assert t, 'the probe heard the plant during the run'
+        # The launcher stops the graph at 6.0 s of sim time; the plant (at real time) runs on
+        # for as long as it takes to receive SIGINT and stop (0.2 s here, more under load).
+        assert 6.0 <= t[-1] < 7.5
+        assert not any(alive(p) for p in launched.pids().values())
+    finally:
+        launched.kill()
+        probe.close()
