@@ -1,0 +1,398 @@
+"""``bag record``: raw subscriptions written to a rosbag2 bag as the messages arrive.
+
+The recorder is one rclpy node spun by the project's spin helper
+(:func:`robolab_ros.nodes.runtime.spin`). Every ~0.5 s (steady clock) it lists the graph's
+topics and subscribes to each selected topic that has a publisher, with the QoS that matches
+all of its publishers (:func:`robolab_ros.bag.qos.adapt_request_to_offers`); the publishers'
+profiles go into ``offered_qos_profiles``. Subscriptions are raw (``raw=True``): the callback
+gets the CDR bytes and writes them, stamped with the node clock's receive time, without
+deserializing. Under ``use_sim_time`` the node clock is sim time; a recorded ``/clock`` message
+is stamped with the time it carries (the node's own /clock subscription may see it later), and
+a message arriving before the node clock has any time gets the last recorded /clock time.
+
+SIGINT and SIGTERM only shut the rclpy context down (no ``KeyboardInterrupt`` that could land
+in the middle of a write); the spin loop returns, the bag is closed and metadata.yaml written,
+and the per-topic received and written counts are printed. This is what a launcher relies on:
+start ``python -m robolab_ros.bag record -o BAG --all``, stop it with SIGINT or SIGTERM.
+"""
+
+import os
+import re
+import signal
+import struct
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+from robolab_ros.bag import qos as bag_qos
+from robolab_ros.bag.catalog import MessageCatalog, import_message_type
+from robolab_ros.bag.errors import BagError
+from robolab_ros.bag.storage import BagWriter, check_storage
+
+DISCOVERY_PERIOD_S = 0.5
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+
+
+@dataclass(frozen=True)
+class RecordOptions:
+    """What ``bag record`` records, where, and how it splits the bag.
+
+    Attributes
+    ----------
+    output : str
+        Bag directory to create (must not exist).
+    topics : tuple of str
+        Topic names to record (exact).
+    all_topics : bool
+        Record every topic, including those appearing later (hidden ``/_…`` ones only with
+        ``include_hidden``).
+    regex : str
+        Also record topics whose name matches this regular expression (``re.search``).
+    exclude : str
+        Never record topics matching this regular expression (``re.search``).
+    storage : {'mcap', 'sqlite3'}
+    max_bag_size : int
+        Split into a new file after this many bytes; 0 = never.
+    max_bag_duration : float
+        Split into a new file after this many seconds of bag time; 0 = never.
+    use_sim_time : bool
+        Stamp messages with the ``/clock`` time instead of the system clock.
+    include_hidden : bool
+        Let ``all_topics`` / ``regex`` select hidden topics too.
+    polling_interval : float
+        Seconds between two looks at the graph for new topics (steady clock).
+    """
+
+    output: str
+    topics: tuple = ()
+    all_topics: bool = False
+    regex: str = ''
+    exclude: str = ''
+    storage: str = 'mcap'
+    max_bag_size: int = 0
+    max_bag_duration: float = 0.0
+    use_sim_time: bool = False
+    include_hidden: bool = False
+    polling_interval: float = DISCOVERY_PERIOD_S
+
+
+def normalize_topic(name):
+    """``name`` with a leading slash (``'joint_states'`` -> ``'/joint_states'``)."""
+    name = str(name).strip()
+    if not name or name == '/':
+        raise BagError(f'topic name {name!r} is empty')
+    return name if name.startswith('/') else '/' + name
+
+
+def is_hidden(name):
+    """True for a hidden topic: one of its name tokens starts with ``_``."""
+    return any(token.startswith('_') for token in name.split('/') if token)
+
+
+class TopicSelector:
+    """Which topic names a recording wants (exact names, ``--all``, ``--regex``, ``--exclude``)."""
+
+    def __init__(self, topics=(), all_topics=False, regex='', exclude='', include_hidden=False):
+        self.explicit = tuple(dict.fromkeys(normalize_topic(t) for t in topics))
+        self.all_topics = bool(all_topics)
+        self.include_hidden = bool(include_hidden)
+        self.regex = _compile('--regex', regex)
+        self.exclude = _compile('--exclude', exclude)
+        if not (self.explicit or self.all_topics or self.regex):
+            raise BagError('nothing to record: name topics, or give --all or --regex')
+
+    def wants(self, name):
+        """True when topic ``name`` is to be recorded."""
+        if self.exclude is not None and self.exclude.search(name):
+            return False
+        if name in self.explicit:
+            return True
+        if is_hidden(name) and not self.include_hidden:
+            return False
+        return self.all_topics or (self.regex is not None and bool(self.regex.search(name)))
+
+
+def _compile(option, pattern):
+    if not pattern:
+        return None
+    try:
+        return re.compile(pattern)
+    except re.error as exc:
+        raise BagError(f'{option} {pattern!r} is not a regular expression: {exc}') from None
+
+
+def _type_hash(endpoint):
+    text = str(getattr(endpoint, 'topic_type_hash', ''))
+    return text if text.startswith('RIHS01_') else ''
+
+
+def clock_message_ns(data, default=0):
+    """The time (ns) a serialized ``rosgraph_msgs/Clock`` carries; ``default`` if malformed.
+
+    CDR: a 4-byte encapsulation header (byte 1 is 1 for little endian), then ``int32 sec``,
+    ``uint32 nanosec``.
+    """
+    if len(data) < 12:
+        return default
+    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def make_recorder_node(options, selector, writer, catalog, context, out):
+    """The recorder node (built here so rclpy is imported only when recording)."""
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    class Recorder(Node):
+        """Subscribes raw to the selected topics and writes every message to ``writer``."""
+
+        def __init__(self):
+            super().__init__(f'robolab_bag_recorder_{os.getpid()}', context=context,
+                             enable_rosout=False, start_parameter_services=False,
+                             parameter_overrides=[Parameter('use_sim_time',
+                                                            value=options.use_sim_time)])
+            self.received = []
+            self.written = []
+            self.requests = []
+            self.failure = None
+            self.last_clock_ns = 0
+            self.unclocked = 0
+            self._recording = {}
+            self._skipped = set()
+            self._seen_publishers = set()
+            self._waiting_noted = False
+            self._clock = self.get_clock()
+            self.create_timer(options.polling_interval, self.discover,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.discover()
+
+        def _own(self, endpoint):
+            return (endpoint.node_name == self.get_name()
+                    and endpoint.node_namespace == self.get_namespace())
+
+        def discover(self):
+            """Subscribe to selected topics that now have publishers (rosbag2's discovery)."""
+            if self.failure is not None or not context.ok():
+                return
+            try:
+                self._discover()
+            except BagError as exc:
+                self.fail(str(exc))
+            except Exception as exc:  # noqa: BLE001 - a shutdown race must not lose the bag
+                if context.ok():
+                    self.fail(f'topic discovery failed: {type(exc).__name__}: {exc}')
+
+        def _discover(self):
+            for name, types in self.get_topic_names_and_types():
+                if name in self._skipped or not selector.wants(name):
+                    continue
+                publishers = [e for e in self.get_publishers_info_by_topic(name)
+                              if not self._own(e)]
+                if name in self._recording:
+                    self._check_late_publishers(name, publishers)
+                elif publishers:
+                    self._subscribe(name, types, publishers)
+            waiting = [t for t in selector.explicit if t not in self._recording]
+            if waiting and not self._waiting_noted:
+                self._waiting_noted = True
+                print(f'waiting for publishers on {", ".join(waiting)}', file=out, flush=True)
+
+        def _subscribe(self, name, types, publishers):
+            explicit = name in selector.explicit
+            if len(types) != 1:
+                self._skip(name, f'topic {name} has several types {types}; not recorded',
+                           explicit)
+                return
+            msgtype = types[0]
+            try:
+                cls = import_message_type(msgtype)
+                msgdef, rihs01 = catalog.definition(msgtype, _type_hash(publishers[0]))
+            except BagError as exc:
+                self._skip(name, f'topic {name}: {exc}', explicit)
+                return
+            offers = [bag_qos.qos_from_endpoint(e.qos_profile) for e in publishers]
+            request, warnings = bag_qos.adapt_request_to_offers(offers)
+            for text in warnings:
+                print(f'warning: {name}: {text}', file=out, flush=True)
+            topic_id = writer.add_topic(name, msgtype, msgdef, rihs01, offers)
+            self.received.append(0)
+            self.written.append(0)
+            self.requests.append(request)
+            profile = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=request.depth,
+                reliability=(ReliabilityPolicy.RELIABLE if request.reliable
+                             else ReliabilityPolicy.BEST_EFFORT),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if request.transient_local
+                            else DurabilityPolicy.VOLATILE))
+            self._recording[name] = self.create_subscription(
+                cls, name, self._callback(topic_id), profile, raw=True)
+            self._seen_publishers.update((name, bytes(e.endpoint_gid)) for e in publishers)
+            print(f'recording {name} [{msgtype}] ({bag_qos.describe(request)})', file=out,
+                  flush=True)
+
+        def _skip(self, name, text, explicit):
+            self._skipped.add(name)
+            if explicit:
+                self.fail(text)
+            else:
+                print(f'warning: {text}; skipping it', file=out, flush=True)
+
+        def _check_late_publishers(self, name, publishers):
+            topic_id = [t.name for t in writer.topics].index(name)
+            request = self.requests[topic_id]
+            for e in publishers:
+                key = (name, bytes(e.endpoint_gid))
+                if key in self._seen_publishers:
+                    continue
+                self._seen_publishers.add(key)
+                if not bag_qos.compatible(request, bag_qos.qos_from_endpoint(e.qos_profile)):
+                    print(f'warning: {name}: new publisher {e.node_namespace.rstrip("/")}/'
+                          f'{e.node_name} offers a QoS this recording ('
+                          f'{bag_qos.describe(request)}) cannot receive; its messages are '
+                          'missed', file=out, flush=True)
+
+        def _callback(self, topic_id):
+            clock, received, written, write = self._clock, self.received, self.written, \
+                writer.write
+            sim = options.use_sim_time
+            is_clock = writer.topics[topic_id].msgtype == CLOCK_TYPE
+            # without sim time the node clock is the system clock: read it directly (2 us less)
+            now_ns = (lambda: clock.now().nanoseconds) if sim else time.time_ns
+
+            def on_message(data):
+                received[topic_id] += 1
+                stamp = now_ns()
+                if sim:
+                    if is_clock:  # a /clock message is stamped with the time it announces
+                        stamp = self.last_clock_ns = clock_message_ns(data, stamp)
+                    elif stamp == 0:  # the node clock has not seen /clock yet
+                        stamp = self.last_clock_ns
+                        self.unclocked += stamp == 0
+                try:
+                    write(topic_id, stamp, data)
+                except Exception as exc:  # noqa: BLE001 - reported, bag closed
+                    self.fail(f'writing {writer.topics[topic_id].name} failed: '
+                              f'{type(exc).__name__}: {exc}')
+                    return
+                written[topic_id] += 1
+            return on_message
+
+        def fail(self, text):
+            """Stop recording because of ``text`` (the bag is still closed cleanly)."""
+            if self.failure is None:
+                self.failure = text
+            context.try_shutdown()
+
+    return Recorder()
+
+
+def record(options, out=None):
+    """Record until SIGINT/SIGTERM (or a fatal error); return the exit code (0 = clean).
+
+    On close it prints, per topic, the messages received and written. Raises
+    :class:`BagError` for bad options before anything is created.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    from robolab_ros.nodes.runtime import spin
+
+    out = out or sys.stdout
+    check_storage(options.storage)
+    if options.max_bag_duration < 0 or options.max_bag_size < 0:
+        raise BagError('--max-bag-size and --max-bag-duration must be >= 0')
+    if not options.polling_interval > 0:
+        raise BagError(f'--polling-interval must be > 0 ms; got {options.polling_interval * 1e3}')
+    selector = TopicSelector(options.topics, options.all_topics, options.regex,
+                             options.exclude, options.include_hidden)
+    writer = BagWriter(options.output, options.storage, options.max_bag_size,
+                       int(round(options.max_bag_duration * 1e9)))
+    catalog = MessageCatalog()
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    previous = _install_stop_handlers(context)
+    node = None
+    try:
+        writer.open()
+        print(f'recording to {writer.path} ({options.storage}); SIGINT or SIGTERM closes the '
+              'bag', file=out, flush=True)
+        node = make_recorder_node(options, selector, writer, catalog, context, out)
+        try:
+            spin(node)
+        except ExternalShutdownException:
+            pass
+    finally:
+        close_error = None
+        try:
+            files = writer.close()
+        except Exception as exc:  # noqa: BLE001 - e.g. disk full: say so, keep finished files
+            close_error = f'closing {writer.path} failed ({type(exc).__name__}: {exc}); ' \
+                          f'its finished files are kept'
+            files = list(writer.files)
+            writer.abort()
+        if node is not None:
+            _print_summary(out, writer, node, files, selector)
+            node.destroy_node()
+        context.try_shutdown()
+        _restore_handlers(previous)
+    failure = close_error or (node.failure if node is not None else None)
+    if failure:
+        print(f'error: {failure}', file=out, flush=True)
+        return 1
+    return 0
+
+
+def record_command(output, topics=(), all_topics=False, regex='', exclude='', storage='mcap',
+                   use_sim_time=False, max_bag_size=0, max_bag_duration=0.0,
+                   polling_interval=None, python=None):
+    """The argv that records to ``output`` in a subprocess (what a launcher starts).
+
+    Stop the process with SIGINT or SIGTERM; it closes the bag, prints the per-topic counts and
+    exits 0 (1 after a recording error, 2 for bad arguments).
+    """
+    argv = [python or sys.executable, '-m', 'robolab_ros.bag', 'record', '-o', str(output)]
+    argv += [normalize_topic(t) for t in topics]
+    argv += ['--all'] if all_topics else []
+    argv += ['--regex', regex] if regex else []
+    argv += ['--exclude', exclude] if exclude else []
+    argv += ['--storage', storage]
+    argv += ['--use-sim-time'] if use_sim_time else []
+    argv += ['--max-bag-size', str(int(max_bag_size))] if max_bag_size else []
+    argv += ['--max-bag-duration', repr(float(max_bag_duration))] if max_bag_duration else []
+    if polling_interval is not None:
+        argv += ['--polling-interval', repr(float(polling_interval) * 1e3)]
+    return argv
+
+
+def _print_summary(out, writer, node, files, selector):
+    print(f'bag closed: {writer.path} ({writer.storage}, {len(files)} file'
+          f'{"s" if len(files) != 1 else ""}, {writer.message_count} messages)', file=out)
+    for topic, received, written in zip(writer.topics, node.received, node.written):
+        print(f'  {topic.name}: received {received}, written {written}', file=out)
+    if node.unclocked:
+        print(f'  warning: {node.unclocked} messages arrived before the first /clock and are '
+              'stamped 0', file=out)
+    recorded = {t.name for t in writer.topics}
+    for name in selector.explicit:
+        if name not in recorded:
+            print(f'  {name}: not recorded (no publisher seen)', file=out)
+    out.flush()
+
+
+def _install_stop_handlers(context):
+    """SIGINT and SIGTERM shut ``context`` down (main thread only); returns the old handlers."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, lambda *_: context.try_shutdown())
+    return previous
+
+
+def _restore_handlers(previous):
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
