@@ -2,8 +2,11 @@
 (bad parameter) is reported with its one-line reason and exit code."""
 
 import os
+import re
 import signal
 import time
+
+import pytest
 
 from probe import Launched
 from support import reserve_domain_id, ros_env
@@ -24,7 +27,7 @@ def test_sigterm_stops_every_process_within_5_s():
     try:
         assert launched.wait_line('started joint_controller', 30), launched.output()
         pids = launched.pids()
-        assert set(pids) == {'manipulator_plant', 'joint_controller'}
+        assert {'manipulator_plant', 'joint_controller'} <= set(pids)
         assert all(_alive(p) for p in pids.values())
         time.sleep(3.0)  # let the nodes come up fully
         t0 = time.monotonic()
@@ -53,3 +56,35 @@ def test_node_failing_validation_is_reported():
         assert "parameter 'joints'" in out and "['a', 'b'" in out
     finally:
         launched.kill()
+
+
+@pytest.mark.parametrize('ending', ['duration', 'sigterm'])
+def test_record_closes_the_bag_however_the_run_ends(tmp_path, ending):
+    from robolab_ros.bag.info import bag_info
+    from test_bag import assert_readers_agree
+
+    d = reserve_domain_id()
+    bag = tmp_path / 'run'
+    args = ['manipulator', '--domain-id', str(d), '--record', str(bag)]
+    if ending == 'duration':
+        args += ['--duration', '4.0']
+    launched = Launched(args, ros_env(d))
+    try:
+        if ending == 'sigterm':
+            assert launched.wait_line('recording /joint_states', 60), launched.output()
+            time.sleep(2.0)
+            os.kill(launched.proc.pid, signal.SIGTERM)
+        assert launched.proc.wait(60) == 0, launched.output()
+    finally:
+        launched.kill()
+    out = launched.output()
+    assert 'recorder stopped with code 0' in out and 'bag closed' in out
+    rows = re.findall(r'\[recorder\]\s+(/\S+): received (\d+), written (\d+)', out)
+    assert all(received == written for _, received, written in rows), rows
+    written = {topic: int(n) for topic, _, n in rows}
+    assert written['/joint_states'] > 100
+    info = bag_info(str(bag))
+    topics = {t.name: t.message_count for t in info.topics}
+    assert topics['/joint_states'] == written['/joint_states']
+    assert '/clock' in topics and '/forward_position_controller/commands' in topics
+    assert_readers_agree(bag)

@@ -28,6 +28,7 @@ from robolab_ros.launch.graph import (LaunchError, config_dir, load_config, node
 
 STOP_SIGINT_WAIT_S = 2.5
 STOP_SIGTERM_WAIT_S = 1.5
+RECORDER_READY_TIMEOUT_S = 20.0
 
 
 def build_parser(prog):
@@ -51,6 +52,7 @@ def build_parser(prog):
 class _Proc:
     def __init__(self, name, popen):
         self.name, self.popen, self.reported = name, popen, False
+        self.spoke = threading.Event()  # set at the process's first line of output
 
 
 class Launcher:
@@ -98,7 +100,9 @@ class Launcher:
 
     def _pump(self, proc):
         for line in proc.popen.stdout:
+            proc.spoke.set()
             self.say(f'[{proc.name}] {line.rstrip()}')
+        proc.spoke.set()
 
     # -- processes -------------------------------------------------------------------------
     def _spawn(self, name, argv):
@@ -112,12 +116,15 @@ class Launcher:
         return proc
 
     def start(self):
+        self.recorder = None
         if self.args.record:
-            self.recorder = self._spawn('recorder', [
-                sys.executable, '-m', 'robolab_ros.bag', 'record', '-o', self.args.record,
-                '--all'] + (['--use-sim-time'] if self.use_sim_time else []))
-        else:
-            self.recorder = None
+            # Every topic of the graph, also those appearing later; the nodes start once the
+            # recorder is up (its first line), so the bag holds the run from its start.
+            from robolab_ros.bag.recorder import record_command
+            self.recorder = self._spawn('recorder', record_command(
+                self.args.record, all_topics=True, use_sim_time=self.use_sim_time,
+                polling_interval=0.1))
+            self.recorder.spoke.wait(RECORDER_READY_TIMEOUT_S)
         for node in self.nodes:
             self._spawn(node.name, [
                 sys.executable, '-m', node_module(node.name), '--ros-args',
