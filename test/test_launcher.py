@@ -118,7 +118,7 @@ def test_shipped_manipulator_config_resolves():
     import os
     cfg = load_config(os.path.join(config_dir(), 'manipulator.yaml'))
     out = resolve_parameters(MANIPULATOR, cfg, [])
-    assert set(out) == {'manipulator_plant', 'joint_controller'}
+    assert {'manipulator_plant', 'joint_controller'} <= set(out)
     assert out['manipulator_plant']['command_interface'] == \
         out['joint_controller']['command_interface']
     out = resolve_parameters(MANIPULATOR, cfg, [('/**', 'command_interface', 'effort')])

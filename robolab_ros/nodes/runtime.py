@@ -12,6 +12,7 @@ import sys
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 
 from robolab_ros.errors import InputError
 
@@ -45,12 +46,20 @@ def run_node(node_factory, args=None, spin_fn=spin):
     """``main`` of every node, as on Jazzy (demo_nodes_py ``talker.py``).
 
     ``spin_fn(node)`` runs until shutdown (default :func:`spin`; a plant passes its own
-    stepping loop). SIGTERM is turned into a clean shutdown. A parameter that fails validation stops the
-    node with one line and exit code 2. A callback exception propagates and the process exits
+    stepping loop). SIGINT and SIGTERM shut the context down between callbacks (rclpy's own
+    SIGINT handler would raise KeyboardInterrupt inside whichever callback runs and log it as
+    FATAL), so Ctrl-C is a clean exit 0. A parameter that fails validation stops the node with
+    one line and exit code 2. A callback exception propagates and the process exits
     non-zero, never 0.
     """
-    rclpy.init(args=args)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping = []
+
+    def on_signal(*_):
+        stopping.append(True)
+        rclpy.try_shutdown()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
     node = None
     code = 0
     try:
@@ -63,6 +72,10 @@ def run_node(node_factory, args=None, spin_fn=spin):
         code = 2
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
+    except Exception:
+        if not stopping:
+            raise
+        # stopped while still starting up (e.g. creating publishers): a clean exit
     finally:
         if node is not None:
             node.destroy_node()
