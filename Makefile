@@ -3,7 +3,7 @@
 PY := .venv/bin/python
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: setup demo test bench clean-venv
+.PHONY: setup demo test bench sample-bags clean-venv
 
 setup:
 	@./tools/bootstrap.sh
@@ -16,6 +16,10 @@ test: setup
 
 bench: setup
 	$(PY) -m bench
+
+# remake bags/manipulator and bags/vehicle (the first demo run of each graph)
+sample-bags: setup
+	$(PY) -m robolab_ros.launch.demo --sample-bags
 
 clean-venv:
 	rm -rf .venv

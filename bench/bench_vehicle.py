@@ -77,4 +77,27 @@ def run():
         th['a'] = 0.0
         med, p99 = time_us(fn, REPEAT)
         proj.rows.append([name, med, p99])
-    return [table, proj]
+    return [table, proj, _planner_table()]
+
+
+def _planner_table():
+    """vehicle_planner's work per /route and the controller's per /plan (not per tick)."""
+    from robolab_ros.vehicle.planning import path_from_poses, scenario_path, spline_path
+
+    dlc = scenario_path('double_lane_change')
+    s = np.linspace(0.0, dlc.length, 51)
+    wx, wy = (np.array([dlc.sample(v)[i] for v in s]) for i in (0, 1))
+    plan = spline_path(wx, wy, spacing=0.05)
+    rows = [
+        (f'spline_path, {wx.size} waypoints -> {plan.s.size} poses (12.6 m, 5 cm)',
+         lambda: spline_path(wx, wy, spacing=0.05)),
+        (f'path_from_poses, {plan.s.size} poses (/plan -> Path)',
+         lambda: path_from_poses(plan.x, plan.y, plan.heading)),
+        ('PathTracker(plan) construction', lambda: PathTracker(plan, search_ahead=1.0)),
+    ]
+    table = Table('Vehicle planner and /plan parsing (once per route / plan)',
+                  ['step', 'median (us)', 'p99 (us)'])
+    for name, fn in rows:
+        med, p99 = time_us(fn, 200)
+        table.rows.append([name, med, p99])
+    return table

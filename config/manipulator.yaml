@@ -5,6 +5,9 @@
 /**:
   ros__parameters:
     command_interface: position
+    # joint | endpoint_position | endpoint_force: which controller commands the plant
+    # (the endpoint controller always publishes /endpoint_controller/pose)
+    mode: joint
 
 manipulator_plant:
   ros__parameters:
@@ -17,9 +20,78 @@ manipulator_plant:
     real_time_factor: 1.0
     command_timeout: 0.5
 
+# goals -> checked paths (README "Manipulator planner and trajectory generator")
+manipulator_planner:
+  ros__parameters:
+    robot_description: iiwa
+    base_frame: lbr_iiwa_link_0
+    path_step: 0.01          # m between IK checks along a line
+    max_jump: 0.2            # rad between IK checks: more means the line leaves the workspace
+
+# paths -> timed trajectories for both controllers
+trajectory_generator:
+  ros__parameters:
+    robot_description: iiwa
+    base_frame: lbr_iiwa_link_0
+    profile: scurve          # scurve | quintic | cubic | trapezoidal
+    max_velocity: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]          # rad/s
+    max_acceleration: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]      # rad/s^2
+    max_jerk: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]       # rad/s^3
+    linear_velocity: 0.2     # m/s along a line
+    linear_acceleration: 0.5
+    linear_jerk: 5.0
+    angular_velocity: 0.5    # rad/s
+    angular_acceleration: 1.0
+    angular_jerk: 10.0
+    point_period: 0.01       # s between published trajectory points
+    replan_lead_time: 0.2    # s: a new plan starts this long after the latest joint state
+
+# executes /joint_trajectory_controller/joint_trajectory like joint_trajectory_controller
 joint_controller:
   ros__parameters:
     robot_description: iiwa
     joints: [lbr_iiwa_joint_1, lbr_iiwa_joint_2, lbr_iiwa_joint_3, lbr_iiwa_joint_4,
              lbr_iiwa_joint_5, lbr_iiwa_joint_6, lbr_iiwa_joint_7]
+    # position interface: PID on the reference (reference model: omega_n, zeta = 1)
+    kp: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]
+    ki: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    kd: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    velocity_kp: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
+    velocity_ki: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    reference_omega_n: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
+    # effort interface: computed_torque | inertia_pd | pd_gravity (3.6)
+    effort_law: computed_torque
+    effort_kp: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]   # 1/s^2 (omega_n^2)
+    effort_kd: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0]          # 1/s (2 zeta omega_n)
+    pd_kp: [172.0, 247.0, 52.3, 53.7, 1.26, 0.876, 0.1]           # N m/rad
+    pd_kd: [34.3, 49.4, 10.5, 10.7, 0.253, 0.175, 0.02]           # N m s/rad
+    # joint_trajectory_controller constraints
+    path_tolerance: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]      # rad, 0 = not enforced (e.g. 0.3 on a real arm)
+    goal_tolerance: [0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
+    stopped_velocity_tolerance: 0.01
+    goal_time: 0.0
+    accept_goal_joints: false   # /goal_joints goes to the planner
     max_velocity: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    # the joint step response must meet this (test/test_graph_trajectory.py)
+    step_overshoot_max: 5.0     # %
+    step_settling_time_max: 1.0 # s, 2 % band
+
+# endpoint position / force control, laws (3.4)-(3.7) (README "Endpoint controller");
+# commands the plant only in the endpoint modes (mode: above)
+endpoint_controller:
+  ros__parameters:
+    robot_description: iiwa
+    base_frame: lbr_iiwa_link_0
+    tip_frame: lbr_iiwa_link_7
+    tool_offset: [0.0, 0.0, 0.0]       # m in tip_frame; the plant's tool_offset must match
+    kp: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]                 # 1/s, (3.4)
+    stiffness: [1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0]       # N/m, N m/rad, (3.5)
+    damping: [60.0, 60.0, 60.0, 0.1, 0.1, 0.1]               # N s/m, N m s/rad
+    force_gain: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]               # (3.6), dimensionless
+    force_admittance: [0.002, 0.002, 0.002, 0.02, 0.02, 0.02]  # (3.7), m/(N s)
+    force_damping: [60.0, 60.0, 60.0, 0.1, 0.1, 0.1]
+    force_axes: [false, false, true, false, false, false]   # base-frame axes x y z rx ry rz
+    dynamics: full                     # none | gravity | full (torque laws)
+    null_space_task: posture           # none | posture | joint_limits | manipulability
+    posture: [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]
+    max_joint_velocity: [1.5, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5]  # rad/s

@@ -1,14 +1,43 @@
 """manipulator_plant: a PyBullet arm standing in for a ros2_control robot.
 
-Mirrors joint_state_broadcaster + forward_command_controller (INTERFACES.md):
+Mirrors joint_state_broadcaster + forward_command_controller + force_torque_sensor_broadcaster
+(INTERFACES.md):
 
 - steps PyBullet (DIRECT mode) at a fixed ``time_step`` and publishes ``/clock`` from its own
   step count, every step; ``/joint_states`` (position, velocity, effort = torque actually
-  applied) at ``publish_rate`` Hz of sim time;
-- listens on the command topic of its ``command_interface`` only:
-  position (3.3.1, PyBullet's PD motor tracks the commanded angles with the URDF's effort
-  limit), velocity, or effort (3.3.2: default motors disabled, the commanded torques and
-  gravity really act);
+  applied) and the wrist wrench at ``publish_rate`` Hz of sim time;
+- listens on the command topic of its ``command_interface`` only, with the motors of the
+  notes (3.3):
+
+  * position (3.3.1, position-controlled motor, I = K (q_c - q_m)): PyBullet's constraint
+    motor servoes every joint to the commanded angle with the URDF's effort limit as its
+    maximum torque, so a push on the arm is rigidly opposed (it gives way only where the
+    push needs more than the effort limit);
+  * velocity: the same motors servo the commanded joint velocities;
+  * effort (3.3.2, torque-controlled motor): the default motors are disabled, the commanded
+    torques act, and so do gravity and every push: the arm moves when pushed unless the
+    controller holds it.
+
+- ``/force_torque_sensor_broadcaster/wrench`` (geometry_msgs/WrenchStamped): a wrist
+  force/torque sensor in the frame of link ``ft_sensor_frame`` (``header.frame_id``), about
+  that frame's origin. Sign convention: **the wrench the environment exerts on the tool** (on
+  the sensor link and every link after it), as a real sensor reports it after gravity
+  compensation and bias removal: no weight or inertia of the tool, only contacts and pushes.
+  Resting on a table below, the force reads +z in the base frame's axes (the table pushes
+  the tool up). Computed from the contact points (normal force and both friction
+  directions) of those links with the world and from the ``/external_wrench`` push, averaged
+  over the physics steps of one publish period (the sensor's anti-alias filter);
+- ``/external_wrench`` (geometry_msgs/WrenchStamped, force and torque in the world = base
+  frame, ``frame_id`` '', 'world' or the base link): a push applied at the endpoint (origin
+  of ``tip_frame`` plus ``tool_offset``) on every physics step while messages keep coming,
+  dropped ``external_wrench_timeout`` s of sim time after the last one;
+- ``contact_surface``: a fixed box (a wall or a table) whose pose, size, contact stiffness,
+  damping and friction are parameters (PyBullet's soft contact, ``changeDynamics(
+  contactStiffness=, contactDamping=)``); off by default;
+- ``lockstep`` (a test mode, off by default): after each ``/joint_states`` the plant waits,
+  up to ``lockstep_timeout`` s of wall time, for the command that answers it, so metrics do
+  not depend on how loaded the machine is; a missed answer frees the plant until the next
+  command (a dead controller never stalls it);
 - safety: a command with NaN/inf or the wrong length is dropped with a throttled warning and
   the last valid command stays; after ``command_timeout`` s of sim time without a valid
   command it holds the current position (effort mode: gravity-compensated PD hold,
@@ -17,6 +46,9 @@ Mirrors joint_state_broadcaster + forward_command_controller (INTERFACES.md):
 ``real_time_factor`` paces the loop against the wall clock (1.0 = real time, 0 = as fast as
 possible). The URDF is loaded with URDF_USE_INERTIA_FROM_FILE and link/joint damping set to
 zero, so M(q), G(q) agree with pinocchio on the same file (DESIGN.md).
+
+The physics is :class:`ManipulatorSim` (no ROS): the node only converts messages, so the
+same plant runs in-process for benchmarks and tuning.
 """
 
 import sys
@@ -24,7 +56,7 @@ import time
 
 import numpy as np
 import pybullet
-import rclpy
+from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -32,110 +64,183 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from robolab_ros.nodes.params import ParameterError, declare_all
-from robolab_ros.nodes.runtime import make_executor, run_node
-from robolab_ros.robots import resolve_urdf
+from robolab_ros.nodes.runtime import make_executor, run_node, running
 from robolab_ros.nodes.topics import CLOCK, COMMAND_TOPICS, JOINT_STATES
+from robolab_ros.robots import resolve_urdf
 from sim_nodes.parameters import MANIPULATOR_PLANT
 
 PARAMETERS = MANIPULATOR_PLANT
+FT_TOPIC = '/force_torque_sensor_broadcaster/wrench'
+EXTERNAL_WRENCH_TOPIC = '/external_wrench'
+WORLD_FRAMES = ('', 'world')
 
 
-class ManipulatorPlant(Node):
-    """PyBullet manipulator behind the forward command controller topics."""
+class ManipulatorSim:
+    """The PyBullet world of the plant: arm, motors, contact surface, F/T sensor, pushes.
 
-    def __init__(self, **node_kwargs):
-        super().__init__('manipulator_plant', **node_kwargs)
-        self.p = declare_all(self, PARAMETERS)
-        self._build_sim()
-        self.interface = self.p.command_interface
+    Parameters
+    ----------
+    p : namespace
+        Values of :data:`sim_nodes.parameters.MANIPULATOR_PLANT`.
+    warn : callable(str), optional
+        Where warnings go (the node's logger).
+    """
+
+    def __init__(self, p, warn=print):
+        self.p = p
+        self.warn = warn
+        self.interface = p.command_interface
+        self._build()
         self.step_count = 0
-        self.hold_q = self._read_state()[0].copy()
+        self.hold_q = self.read_state()[0].copy()
         self.command = None          # last valid command (np.ndarray), None before the first
         self.last_valid_step = None  # step of the last valid command
         self.holding = True
-        self.publish_every = max(1, int(round(1.0 / (self.p.publish_rate * self.p.time_step))))
+        self.push = None             # (force (3,), torque (3,), step received), world frame
+        self._ft_sum = np.zeros(6)
+        self._ft_count = 0
 
-        self.clock_pub = self.create_publisher(
-            Clock, CLOCK, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
-        self.create_subscription(Float64MultiArray, COMMAND_TOPICS[self.interface],
-                                 self._on_command, 10)
-        self.get_logger().info(
-            f'{len(self.joints)} joints, {self.interface} interface, step {self.p.time_step} s, '
-            f'/joint_states every {self.publish_every} steps, rtf {self.p.real_time_factor}')
-
-    # -- simulation set-up -----------------------------------------------------------------
-    def _build_sim(self):
-        urdf = resolve_urdf(self.p.robot_description)
-        n = len(self.p.joints)
-        if len(self.p.initial_positions) != n:
+    # -- set-up ----------------------------------------------------------------------------
+    def _build(self):
+        p = self.p
+        urdf = resolve_urdf(p.robot_description)
+        n = len(p.joints)
+        if len(p.initial_positions) != n:
             raise ParameterError(
-                f"parameter 'initial_positions' has {len(self.p.initial_positions)} values; "
+                f"parameter 'initial_positions' has {len(p.initial_positions)} values; "
                 f"expected {n} (one per entry of 'joints')")
-        self.sim = pybullet.connect(pybullet.DIRECT)
-        pb = self._pb = _Bound(self.sim)
+        self.client = pybullet.connect(pybullet.DIRECT)
+        pb = self.pb = _Bound(self.client)
         pb.setGravity(0, 0, -9.81)
-        pb.setTimeStep(self.p.time_step)
-        self.robot = pb.loadURDF(urdf, useFixedBase=True,
-                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
-        by_name = {}
+        pb.setTimeStep(p.time_step)
+        flags = pybullet.URDF_USE_INERTIA_FROM_FILE
+        if p.tool_tip_radius > 0:
+            urdf = _with_tool_tip(urdf, p.tip_frame, p.tool_offset, p.tool_tip_radius)
+        self.robot = pb.loadURDF(urdf, useFixedBase=True, flags=flags)
+        self.base_frame = pb.getBodyInfo(self.robot)[0].decode()
+        joints, links, parents = {}, {}, {}
         for j in range(pb.getNumJoints(self.robot)):
             info = pb.getJointInfo(self.robot, j)
-            by_name[info[1].decode()] = (j, info)
-        missing = [name for name in self.p.joints if name not in by_name]
+            joints[info[1].decode()] = (j, info)
+            links[info[12].decode()] = j
+            parents[j] = info[16]
+        missing = [name for name in p.joints if name not in joints]
         if missing:
             raise ParameterError(f"parameter 'joints': {missing} not in {urdf}; the URDF has "
-                                 f"{sorted(by_name)}")
-        self.joints = list(self.p.joints)
-        self.idx = [by_name[name][0] for name in self.joints]
-        self.effort_limit = np.array([by_name[name][1][10] for name in self.joints])
+                                 f"{sorted(joints)}")
+        for name in ('tip_frame', 'ft_sensor_frame'):
+            if getattr(p, name) not in links:
+                raise ParameterError(f'parameter {name!r} = {getattr(p, name)!r} is not a '
+                                     f'moving link of {urdf}; links are {sorted(links)}')
+        self.joints = list(p.joints)
+        self.idx = [joints[name][0] for name in self.joints]
+        self.effort_limit = np.array([joints[name][1][10] for name in self.joints])
         self.effort_limit[self.effort_limit <= 0] = 1e3  # URDFs without limits: generous cap
+        self.tip_link = links[p.tip_frame]
+        self.tool_offset = np.array(p.tool_offset, dtype=float)
+        self.sensor_link = links[p.ft_sensor_frame]
+        self.sensor_frame = p.ft_sensor_frame
+        self.sensed_links = {j for j in parents if self._descends(j, self.sensor_link, parents)}
         for link in range(-1, pb.getNumJoints(self.robot)):
             pb.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
                               jointDamping=0.0)
-        for j, q0 in zip(self.idx, self.p.initial_positions):
+        for j, q0 in zip(self.idx, p.initial_positions):
             pb.resetJointState(self.robot, j, q0, 0.0)
-        if self.p.command_interface == 'effort':
+        if self.interface == 'effort':
             # Disable the default velocity motors so commanded torques and gravity act.
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.VELOCITY_CONTROL,
                                          forces=[0.0] * n)
         self.applied = np.zeros(n)
+        self.surface = self._build_surface() if p.contact_surface else None
 
-    def _read_state(self):
-        states = self._pb.getJointStates(self.robot, self.idx)
+    @staticmethod
+    def _descends(j, root, parents):
+        while j != -1:
+            if j == root:
+                return True
+            j = parents[j]
+        return False
+
+    def _build_surface(self):
+        p, pb = self.p, self.pb
+        half = [float(x) for x in p.surface_half_extents]
+        if min(half) <= 0:
+            raise ParameterError(f"parameter 'surface_half_extents' = {half} is invalid; "
+                                 f"allowed: three lengths > 0 m")
+        orn = pybullet.getQuaternionFromEuler(p.surface_rpy)
+        col = pb.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+        vis = pb.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                   rgbaColor=[0.6, 0.6, 0.7, 1.0])
+        body = pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=col,
+                                  baseVisualShapeIndex=vis, basePosition=p.surface_position,
+                                  baseOrientation=orn)
+        pb.changeDynamics(body, -1, contactStiffness=p.surface_stiffness,
+                          contactDamping=p.surface_damping, lateralFriction=p.surface_friction)
+        return body
+
+    # -- state -----------------------------------------------------------------------------
+    def read_state(self):
+        states = self.pb.getJointStates(self.robot, self.idx)
         q = np.array([s[0] for s in states])
         v = np.array([s[1] for s in states])
         return q, v, np.array([s[3] for s in states])
 
-    # -- commands --------------------------------------------------------------------------
-    def _on_command(self, msg):
-        data = np.asarray(msg.data, dtype=float)
+    def link_pose(self, link):
+        """(position (3,), rotation (3, 3)) of a link's URDF frame in the world."""
+        ls = self.pb.getLinkState(self.robot, link, computeForwardKinematics=True)
+        R = np.array(pybullet.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+        return np.array(ls[4]), R
+
+    def endpoint_position(self):
+        pos, R = self.link_pose(self.tip_link)
+        return pos + R @ self.tool_offset
+
+    # -- inputs ----------------------------------------------------------------------------
+    def set_command(self, data):
+        """Take a command; returns None, or the reason it was dropped."""
+        data = np.asarray(data, dtype=float)
         if data.shape != (len(self.joints),):
-            self.get_logger().warn(
-                f'dropped command: size of input data ({data.size}) is not matching the '
-                f'expected size ({len(self.joints)})', throttle_duration_sec=1.0)
-            return
+            return (f'size of input data ({data.size}) is not matching the expected size '
+                    f'({len(self.joints)})')
         if not np.all(np.isfinite(data)):
-            self.get_logger().warn(f'dropped command: non-finite values {data.tolist()}',
-                                   throttle_duration_sec=1.0)
-            return
+            return f'non-finite values {data.tolist()}'
         self.command = data
         self.last_valid_step = self.step_count
-        if self.holding:
-            self.holding = False
+        self.holding = False
+        return None
 
+    def set_external_wrench(self, force, torque):
+        """Push the endpoint with ``force`` (N) and ``torque`` (N m), world frame, from now
+        until ``external_wrench_timeout`` s after the last call; returns None or the reason
+        it was dropped."""
+        f = np.asarray(force, dtype=float)
+        m = np.asarray(torque, dtype=float)
+        if f.shape != (3,) or m.shape != (3,) or not (np.all(np.isfinite(f))
+                                                     and np.all(np.isfinite(m))):
+            return f'non-finite or malformed wrench force {f.tolist()} torque {m.tolist()}'
+        self.push = (f, m, self.step_count)
+        return None
+
+    def _active_push(self):
+        if self.push is None:
+            return None
+        f, m, k = self.push
+        if (self.step_count - k) * self.p.time_step > self.p.external_wrench_timeout:
+            self.push = None
+            return None
+        return f, m
+
+    # -- motors ----------------------------------------------------------------------------
     def _apply(self, q, v):
-        pb, n = self._pb, len(self.joints)
+        pb, n, p = self.pb, len(self.joints), self.p
         stale = (self.last_valid_step is None or
-                 (self.step_count - self.last_valid_step) * self.p.time_step
-                 > self.p.command_timeout)
+                 (self.step_count - self.last_valid_step) * p.time_step > p.command_timeout)
         if stale and not self.holding:
             self.holding = True
             self.hold_q = q.copy()
-            self.get_logger().warn(f'no valid command for {self.p.command_timeout} s: holding '
-                                   f'position')
-        gains = dict(positionGains=[self.p.position_gain] * n,
-                     velocityGains=[self.p.velocity_gain] * n,
+            self.warn(f'no valid command for {p.command_timeout} s: holding position')
+        gains = dict(positionGains=[p.position_gain] * n,
+                     velocityGains=[p.velocity_gain] * n,
                      forces=self.effort_limit.tolist())
         if self.interface == 'effort':
             if self.holding:
@@ -144,7 +249,7 @@ class ManipulatorPlant(Node):
                 qs = q.tolist()
                 g = np.array(pb.calculateInverseDynamics(self.robot, qs, [0.0] * n, [0.0] * n))
                 m = np.array(pb.calculateMassMatrix(self.robot, qs))
-                tau = g + m @ (self.p.hold_kp * (self.hold_q - q) - self.p.hold_kd * v)
+                tau = g + m @ (p.hold_kp * (self.hold_q - q) - p.hold_kd * v)
             else:
                 tau = self.command
             tau = np.clip(tau, -self.effort_limit, self.effort_limit)
@@ -165,31 +270,153 @@ class ManipulatorPlant(Node):
                                          velocityGains=gains['velocityGains'],
                                          forces=gains['forces'])
 
+    # -- the step --------------------------------------------------------------------------
+    def step(self):
+        """One physics step: motors, push, step, then the sensor reading of that step."""
+        q, v, _ = self.read_state()
+        self._apply(q, v)
+        push = self._active_push()
+        if push is not None:
+            f, m = push
+            point = self.endpoint_position()
+            self.pb.applyExternalForce(self.robot, self.tip_link, f.tolist(), point.tolist(),
+                                       pybullet.WORLD_FRAME)
+            if np.any(m):
+                self.pb.applyExternalTorque(self.robot, self.tip_link, m.tolist(),
+                                            pybullet.WORLD_FRAME)
+        self.pb.stepSimulation()
+        self.step_count += 1
+        self._ft_sum += self.sensor_wrench(push)
+        self._ft_count += 1
+
+    def sensor_wrench(self, push=None):
+        """The wrench on the tool this step, sensor frame, about its origin: [f; m], N, N m.
+
+        Contacts of the sensed links with any other body, plus the endpoint push."""
+        if self.surface is None and push is None:
+            return np.zeros(6)        # nothing but the arm in the world: no contact
+        p_s, R = self.link_pose(self.sensor_link)
+        f = np.zeros(3)
+        m = np.zeros(3)
+        for c in self.pb.getContactPoints(bodyA=self.robot):
+            if c[2] == self.robot or c[3] not in self.sensed_links:
+                continue
+            # force on body A (the robot): normal along contactNormalOnB (B -> A) and the
+            # two friction directions, as Bullet applies the impulses to A
+            fc = (c[9] * np.array(c[7]) + c[10] * np.array(c[11])
+                  + c[12] * np.array(c[13]))
+            f += fc
+            m += np.cross(np.array(c[5]) - p_s, fc)
+        if push is not None:
+            fp, mp = push
+            f += fp
+            m += mp + np.cross(self.endpoint_position() - p_s, fp)
+        return np.concatenate([R.T @ f, R.T @ m])
+
+    def take_sensor_mean(self):
+        """Mean sensor wrench over the steps since the last call (sensor frame)."""
+        w = self._ft_sum / max(self._ft_count, 1)
+        self._ft_sum = np.zeros(6)
+        self._ft_count = 0
+        return w
+
+    def in_contact(self):
+        """Number of contact points between the sensed links and other bodies."""
+        return sum(1 for c in self.pb.getContactPoints(bodyA=self.robot)
+                   if c[2] != self.robot and c[3] in self.sensed_links)
+
+    def close(self):
+        try:
+            pybullet.disconnect(self.client)
+        except Exception:  # already disconnected
+            pass
+
+
+class ManipulatorPlant(Node):
+    """PyBullet manipulator behind the forward command controller topics."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__('manipulator_plant', **node_kwargs)
+        self.p = declare_all(self, PARAMETERS)
+        self.sim = ManipulatorSim(self.p, warn=self.get_logger().warn)
+        self.interface = self.p.command_interface
+        self.joints = self.sim.joints
+        self.publish_every = max(1, int(round(1.0 / (self.p.publish_rate * self.p.time_step))))
+        self.answered = False        # lockstep: a command came since the last /joint_states
+        self.engaged = False         # lockstep: a controller is answering
+
+        self.clock_pub = self.create_publisher(
+            Clock, CLOCK, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
+        self.ft_pub = self.create_publisher(WrenchStamped, FT_TOPIC, 10)
+        self.create_subscription(Float64MultiArray, COMMAND_TOPICS[self.interface],
+                                 self._on_command, 10)
+        self.create_subscription(WrenchStamped, EXTERNAL_WRENCH_TOPIC, self._on_push, 10)
+        surface = 'no contact surface'
+        if self.sim.surface is not None:
+            surface = (f'contact surface at {list(self.p.surface_position)} (half extents '
+                       f'{list(self.p.surface_half_extents)}, {self.p.surface_stiffness} N/m)')
+        self.get_logger().info(
+            f'{len(self.joints)} joints, {self.interface} interface, step {self.p.time_step} s, '
+            f'/joint_states every {self.publish_every} steps, rtf {self.p.real_time_factor}'
+            f'{", lockstep" if self.p.lockstep else ""}, '
+            f'{surface}')
+
+    @property
+    def step_count(self):
+        return self.sim.step_count
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_command(self, msg):
+        self.answered = self.engaged = True
+        reason = self.sim.set_command(msg.data)
+        if reason is not None:
+            self.get_logger().warn(f'dropped command: {reason}', throttle_duration_sec=1.0)
+
+    def _on_push(self, msg):
+        frame = msg.header.frame_id
+        if frame not in WORLD_FRAMES + (self.sim.base_frame,):
+            self.get_logger().warn(
+                f"dropped /external_wrench: header.frame_id {frame!r}; expected the world "
+                f"frame ('', 'world' or {self.sim.base_frame!r})", throttle_duration_sec=1.0)
+            return
+        f, m = msg.wrench.force, msg.wrench.torque
+        reason = self.sim.set_external_wrench([f.x, f.y, f.z], [m.x, m.y, m.z])
+        if reason is not None:
+            self.get_logger().warn(f'dropped /external_wrench: {reason}',
+                                   throttle_duration_sec=1.0)
+
     # -- loop ------------------------------------------------------------------------------
     def stamp(self):
-        ns = self.step_count * int(round(self.p.time_step * 1e9))
+        ns = self.sim.step_count * int(round(self.p.time_step * 1e9))
         return divmod(ns, 1_000_000_000)
 
     def step(self):
-        """One physics step: apply the command, step, publish /clock (and /joint_states)."""
-        q, v, measured_effort = self._read_state()
-        self._apply(q, v)
-        self._pb.stepSimulation()
-        self.step_count += 1
+        """One physics step; publish /clock (and /joint_states with the wrench)."""
+        self.sim.step()
         sec, nsec = self.stamp()
         clock = Clock()
         clock.clock.sec, clock.clock.nanosec = sec, nsec
         self.clock_pub.publish(clock)
-        if self.step_count % self.publish_every == 0:
-            q, v, measured_effort = self._read_state()
+        if self.sim.step_count % self.publish_every == 0:
+            q, v, measured_effort = self.sim.read_state()
             msg = JointState()
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
             msg.name = self.joints
             msg.position = q.tolist()
             msg.velocity = v.tolist()
-            effort = self.applied if self.interface == 'effort' else measured_effort
+            effort = self.sim.applied if self.interface == 'effort' else measured_effort
             msg.effort = np.asarray(effort, dtype=float).tolist()
+            self.answered = False
             self.js_pub.publish(msg)
+            w = self.sim.take_sensor_mean()
+            ft = WrenchStamped()
+            ft.header.stamp.sec, ft.header.stamp.nanosec = sec, nsec
+            ft.header.frame_id = self.sim.sensor_frame
+            ft.wrench.force.x, ft.wrench.force.y, ft.wrench.force.z = (float(x) for x in w[:3])
+            ft.wrench.torque.x, ft.wrench.torque.y, ft.wrench.torque.z = \
+                (float(x) for x in w[3:])
+            self.ft_pub.publish(ft)
 
     def loop(self, executor, keep_going=lambda: True):
         """Step until shutdown (or ``keep_going()`` is false), paced by ``real_time_factor``;
@@ -197,23 +424,67 @@ class ManipulatorPlant(Node):
         rtf = self.p.real_time_factor
         wall_per_step = self.p.time_step / rtf if rtf > 0 else 0.0
         t0 = time.monotonic()
-        while rclpy.ok(context=self.context) and keep_going():
+        while running(self.context) and keep_going():
             # spin_once(0) costs ~0.1 ms even when idle: poll once per /joint_states period
             # (the controllers answer each joint state); pacing waits below also spin.
-            if self.step_count % self.publish_every == 0:
+            if self.sim.step_count % self.publish_every == 0:
                 executor.spin_once(timeout_sec=0.0)
             self.step()
+            if self.p.lockstep and self.engaged and self.sim.step_count % self.publish_every == 0:
+                self._wait_for_answer(executor)
             if wall_per_step:
-                deadline = t0 + self.step_count * wall_per_step
+                deadline = t0 + self.sim.step_count * wall_per_step
                 while (ahead := deadline - time.monotonic()) > 0:
                     executor.spin_once(timeout_sec=ahead)
 
+    def _wait_for_answer(self, executor):
+        deadline = time.monotonic() + self.p.lockstep_timeout
+        while (not self.answered and running(self.context)
+               and (left := deadline - time.monotonic()) > 0):
+            executor.spin_once(timeout_sec=left)
+        if not self.answered and running(self.context):
+            self.engaged = False
+            self.get_logger().warn(f'lockstep: no command within {self.p.lockstep_timeout} s '
+                                   f'of wall time; running free until the next one',
+                                   throttle_duration_sec=5.0)
+
     def destroy_node(self):
-        try:
-            pybullet.disconnect(self.sim)
-        except Exception:  # already disconnected
-            pass
+        self.sim.close()
         super().destroy_node()
+
+
+def _with_tool_tip(urdf, tip_link, offset, radius):
+    """A copy of ``urdf`` (in a temporary directory) with a massless collision sphere fixed to
+    ``tip_link`` at ``offset``; loaded with URDF_MERGE_FIXED_LINKS it becomes part of the tip
+    link's collision shape and changes no mass or inertia (mesh paths made absolute)."""
+    import os
+    import tempfile
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(urdf)
+    root = tree.getroot()
+    if tip_link not in [link.get('name') for link in root.findall('link')]:
+        raise ParameterError(f"parameter 'tip_frame' = {tip_link!r} is not a link of {urdf}")
+    here = os.path.dirname(os.path.abspath(urdf))
+    for mesh in root.iter('mesh'):
+        fn = mesh.get('filename', '')
+        if fn and '://' not in fn and not os.path.isabs(fn):
+            mesh.set('filename', os.path.join(here, fn))
+    xyz = ' '.join(f'{float(x):.9g}' for x in offset)
+    link = ET.SubElement(root, 'link', name='robolab_tool_tip')
+    inertial = ET.SubElement(link, 'inertial')
+    ET.SubElement(inertial, 'mass', value='0')
+    ET.SubElement(inertial, 'inertia', ixx='0', ixy='0', ixz='0', iyy='0', iyz='0', izz='0')
+    col = ET.SubElement(link, 'collision')
+    ET.SubElement(col, 'origin', xyz=xyz, rpy='0 0 0')
+    ET.SubElement(ET.SubElement(col, 'geometry'), 'sphere', radius=f'{float(radius):.9g}')
+    joint = ET.SubElement(root, 'joint', name='robolab_tool_tip_joint', type='fixed')
+    ET.SubElement(joint, 'parent', link=tip_link)
+    ET.SubElement(joint, 'child', link='robolab_tool_tip')
+    ET.SubElement(joint, 'origin', xyz='0 0 0', rpy='0 0 0')
+    out = os.path.join(tempfile.mkdtemp(prefix='robolab_plant_'), os.path.basename(urdf))
+    tree.write(out)
+    return out
 
 
 class _Bound:
@@ -230,7 +501,12 @@ class _Bound:
 def _spin_plant(node):
     executor = make_executor(node.context)
     executor.add_node(node)
-    node.loop(executor)
+    try:
+        node.loop(executor)
+    except Exception:
+        if running(node.context):
+            raise
+        # a wait interrupted by shutdown (Ctrl-C / SIGTERM) is not an error
 
 
 def main(args=None):

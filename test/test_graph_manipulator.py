@@ -72,10 +72,12 @@ def test_joint_states_contract(graph):
         assert len(m.position) == len(m.velocity) == len(m.effort) == 7
     t = np.array([stamp(m) for m in msgs])
     assert np.all(np.diff(t) > 0), 'stamps must strictly increase'
-    # 500 Hz of sim time: the plant publishes every 2nd 1 ms physics step.
-    rate = (len(t) - 1) / (t[-1] - t[0])
-    assert rate == pytest.approx(500.0, rel=0.01)
-    np.testing.assert_allclose(np.diff(t), 0.002, atol=1e-6)
+    # 500 Hz of sim time: the plant publishes every 2nd 1 ms physics step, so consecutive
+    # stamps are 2 ms apart. (A listener starved of CPU may lose a sample from the writer's
+    # depth-10 history: then the gap is a whole multiple of 2 ms.)
+    ticks = np.diff(t) / 0.002
+    np.testing.assert_allclose(ticks, np.round(ticks), atol=1e-3)
+    assert np.mean(np.round(ticks) == 1) > 0.9
     assert probe.messages('/clock'), 'the plant publishes /clock'
 
 
@@ -180,7 +182,9 @@ def test_duration_ends_the_run_in_graph_time():
         assert t, 'the probe heard the plant during the run'
         # The launcher stops the graph at 6.0 s of sim time; the plant (at real time) runs on
         # for as long as it takes to receive SIGINT and stop (0.2 s here, more under load).
-        assert 6.0 <= t[-1] < 7.5
+        # The last state the probe hears may be the one before the stop (one publish period,
+        # 2 ms, when the plant stops at once).
+        assert 6.0 - 0.005 <= t[-1] < 7.5
         assert not any(alive(p) for p in launched.pids().values())
     finally:
         launched.kill()

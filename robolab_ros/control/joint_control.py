@@ -1,21 +1,57 @@
-"""Joint-space control of a manipulator: bring every joint to a goal (L3.3).
+"""Joint-space control of a manipulator: track a desired joint state (L3.3, L6).
 
-The reference moves from the current position towards the goal at most at ``max_velocity``
-per joint (a rate limiter, so a far goal does not saturate the motors), and a feedback law
-per command interface tracks it:
+The desired state (q_d, qd_d, qdd_d) comes from the executed trajectory
+(:mod:`robolab_ros.trajectories.execution`); a feedback law per command interface turns it
+into the motor command. With e = q_d - q and e_dot = qd_d - qd:
 
-- position interface (3.3.1, position-controlled motor): the command is the reference plus
-  a per-joint PID correction on the tracking error, so the motor's own stiffness does the
-  work and the integral removes the droop gravity leaves;
-- velocity interface: the command is the reference velocity plus a per-joint PID on the
-  position error;
-- effort interface (3.6, torque-controlled motor): PD with gravity compensation from the
-  robot model (pinocchio), the PD weighted by the joint-space inertia,
-  tau = G(q) + M(q) (Kp (q_r - q) + Kd (qd_r - qd)), Kp in 1/s^2 and Kd in 1/s per joint.
-  The weighting matters on the iiwa: M(q) spans 0.001 to 3 kg m^2, and constant diagonal
-  gains fast enough for the shoulder make the coupled wrist modes unstable at a 2 ms tick
-  with a few ms of transport delay (the largest eigenvalue of M^-1 Kd times the tick must
-  stay well below 1). With M(q) in the loop every joint behaves as a unit mass.
+- position interface (3.3.1, position-controlled motor, I = K (q_c - q_m) (3.3)): the command
+  is the reference position plus a per-joint PID correction,
+  q_c = r + Kp e + Ki int(e) dt + Kd e_dot with e = r - q, so the motor's own stiffness does
+  the work and the integral removes any droop gravity leaves;
+- velocity interface: joint_trajectory_controller's law on the reference,
+  qd_c = r_dot + Kp e + Ki int(e) dt + Kd e_dot (velocity feed-forward plus PID).
+
+  The integral is conditional: a joint's error is integrated only while its reference is
+  (nearly) at rest, |r_dot| < ``integrate_below``. While the reference moves, the measured
+  position lags it by the loop's transport delay (a few ms over DDS), and integrating that
+  lag winds up: with Ki = 1/s a 0.2 rad step then overshoots by 1.3 % in the graph and
+  settles slowly back (measured); the droop the integral is for shows at rest.
+
+  The reference r of these two interfaces is the desired state passed through a
+  :class:`ReferenceModel`, r_ddot = qdd_d + Kd_r (qd_d - r_dot) + Kp_r (q_d - r): a
+  trajectory that starts where r is passes unchanged (r = q_d), a step of q_d becomes the
+  critically damped response of omega_n (settling in 5.8 / omega_n). Without it a step goes
+  straight to the motor's servo, which saturates at its effort limit: PyBullet's iiwa servo
+  overshoots a 0.2 rad step by 77 % on joint 1 and 105 % on joint 2 (joint_trajectory_
+  controller forwards the step all the same; ``reference_omega_n = 0`` does that here);
+- effort interface (3.3.2, torque-controlled motor), three laws on the desired state itself
+  (e = q_d - q):
+
+  ``'pd_gravity'`` (3.6), PD plus gravity compensation with constant diagonal gains,
+  tau = G(q) + Kq e + Dq e_dot (Kq in N m/rad, Dq in N m s/rad per joint);
+
+  ``'inertia_pd'``, the same PD weighted by the joint-space inertia,
+  tau = G(q) + M(q) (Kp e + Kd e_dot) (Kp in 1/s^2, Kd in 1/s);
+
+  ``'computed_torque'`` (6.5), tau = M(q) (qdd_d + Kd e_dot + Kp e) + C(q, qd) qd + G(q):
+  the error obeys e_ddot + Kd e_dot + Kp e = 0 exactly when the model is exact.
+
+Why the inertia weighting: the iiwa's M(q) spans 0.001 to 3 kg m^2 (joint 7 to joint 2).
+Constant diagonal gains fast enough for the shoulder make the light, coupled wrist modes
+unstable at a 2 ms control tick with a few ms of transport delay: the damping term of the
+lightest mode must satisfy roughly Dq dt / m < 1. With M(q) in the loop every joint behaves
+as a unit mass and one Kp, Kd (omega_n^2, 2 zeta omega_n) fit all joints.
+:func:`pd_loop_spectral_radius` evaluates the sampled, delayed PD loop linearised at a
+configuration, so the stable gain range of ``'pd_gravity'`` is computed rather than guessed.
+On the iiwa at the ready pose q = (0, 0.6, 0, -1.3, 0, 0.8, 0), a 2 ms tick and one tick of
+delay: equal gains on all joints are stable only up to Dq = 0.47 N m s/rad (with
+Kq = 10 N m/rad; 0.27 with two ticks of delay), far too soft for the shoulder; gains scaled
+per joint by M_jj at the ready pose (:func:`diagonal_pd_gains`) are stable there up to
+omega_n = 26 rad/s (16 with two ticks), but the omega_n = 10 set is unstable at about 10 %
+of random configurations, because M(q) changes and its off-diagonal terms couple the
+joints. The inertia-weighted laws stay stable at omega_n = 100 rad/s with two ticks of
+delay. Use 'pd_gravity' near the pose its gains were scaled for, and the inertia-weighted
+laws for motion.
 
 Pure numpy; the ``joint_controller`` node converts messages and calls :meth:`update`.
 """
@@ -25,116 +61,294 @@ from dataclasses import dataclass
 import numpy as np
 
 from robolab_ros.control.pid import PID
-from robolab_ros.errors import InputError, check_finite
+from robolab_ros.errors import DimensionError, InputError, check_finite
 
 INTERFACES = ('position', 'velocity', 'effort')
+EFFORT_LAWS = ('computed_torque', 'inertia_pd', 'pd_gravity')
 
 
 @dataclass(frozen=True)
 class JointControlParams:
-    """Gains per joint (arrays of n) for one command interface.
+    """Gains per joint (arrays of n) of the chosen interface and law.
 
     Attributes
     ----------
     interface : str
         'position', 'velocity' or 'effort'.
     kp, ki, kd : ndarray (n,)
-        PID gains of the position/velocity interfaces (kp 1/s for velocity commands,
-        dimensionless for position commands; ki 1/s or 1/s^2; kd s or dimensionless).
+        PID gains of the position/velocity interfaces. Position commands: kp dimensionless,
+        ki 1/s, kd s; velocity commands: kp 1/s, ki 1/s^2, kd dimensionless.
+    effort_law : str
+        'computed_torque', 'inertia_pd' or 'pd_gravity'.
     effort_kp, effort_kd : ndarray (n,)
-        PD gains of the effort interface in acceleration units, 1/s^2 and 1/s (multiplied
-        by M(q)); omega_n^2 and 2 zeta omega_n of each joint's closed loop.
-    max_velocity : ndarray (n,)
-        Speed of the reference towards the goal, rad/s.
+        Gains of 'computed_torque' and 'inertia_pd' in acceleration units, 1/s^2 and 1/s
+        (multiplied by M(q)): omega_n^2 and 2 zeta omega_n of each joint's error dynamics.
+    pd_kp, pd_kd : ndarray (n,)
+        Gains Kq (N m/rad) and Dq (N m s/rad) of 'pd_gravity' (3.6).
+    reference_omega_n : ndarray (n,)
+        Natural frequency (rad/s) of the reference model of the position and velocity
+        interfaces; 0 passes the desired state straight through.
+    reference_zeta : float
+        Its damping ratio.
+    integrate_below : float
+        The PID integrates a joint's error only while its reference speed is below this,
+        rad/s (inf: always).
     """
 
     interface: str
     kp: np.ndarray
     ki: np.ndarray
     kd: np.ndarray
-    effort_kp: np.ndarray
-    effort_kd: np.ndarray
-    max_velocity: np.ndarray
+    effort_law: str = 'computed_torque'
+    effort_kp: np.ndarray = None
+    effort_kd: np.ndarray = None
+    pd_kp: np.ndarray = None
+    pd_kd: np.ndarray = None
+    reference_omega_n: np.ndarray = None
+    reference_zeta: float = 1.0
+    integrate_below: float = 0.01
 
     def __post_init__(self):
         if self.interface not in INTERFACES:
             raise InputError(f'interface {self.interface!r}; expected one of {INTERFACES}')
-        n = len(self.max_velocity)
-        for name in ('kp', 'ki', 'kd', 'effort_kp', 'effort_kd', 'max_velocity'):
-            value = check_finite(name, getattr(self, name))
+        if self.effort_law not in EFFORT_LAWS:
+            raise InputError(f'effort_law {self.effort_law!r}; expected one of {EFFORT_LAWS}')
+        n = np.asarray(self.kp).size
+        if not (np.isfinite(self.reference_zeta) and self.reference_zeta > 0):
+            raise InputError(f'reference_zeta must be > 0; got {self.reference_zeta}')
+        if not self.integrate_below > 0:
+            raise InputError(f'integrate_below must be > 0 rad/s; got {self.integrate_below}')
+        for name in ('kp', 'ki', 'kd', 'effort_kp', 'effort_kd', 'pd_kp', 'pd_kd',
+                     'reference_omega_n'):
+            raw = getattr(self, name)
+            value = np.zeros(n) if raw is None else check_finite(name, raw).reshape(-1)
             if value.shape != (n,):
                 raise InputError(f'{name} has {value.size} values; expected {n} (one per joint)')
             if np.any(value < 0):
                 raise InputError(f'{name} must be >= 0; got {value.tolist()}')
             object.__setattr__(self, name, value)
-        if np.any(self.max_velocity <= 0):
-            raise InputError(f'max_velocity must be > 0 rad/s; got {self.max_velocity.tolist()}')
+
+    @property
+    def n(self):
+        return self.kp.size
 
 
-class JointGoalController:
-    """Rate-limited joint reference plus the feedback law of the chosen interface.
+class ReferenceModel:
+    """A unit mass per joint under computed-torque PD that follows the desired state:
+    r_ddot = qdd_d + Kd (qd_d - r_dot) + Kp (q_d - r), Kp = omega_n^2, Kd = 2 zeta omega_n.
+
+    Each tick advances r from the previous tick with the acceleration of the previous tick's
+    desired state held over the tick (exact for a constant acceleration), so a desired state
+    sampled at the ticks is followed with an error of the order of jerk * dt / Kp; a step of
+    q_d starts to act one tick later. It starts on the first desired state it sees. Joints
+    with omega_n = 0 pass q_d, qd_d, qdd_d through.
+
+    Parameters
+    ----------
+    omega_n : array (n,)
+        rad/s, >= 0.
+    zeta : float
+    """
+
+    def __init__(self, omega_n, zeta=1.0):
+        self.omega_n = check_finite('omega_n', omega_n).reshape(-1)
+        if np.any(self.omega_n < 0):
+            raise InputError(f'omega_n must be >= 0 rad/s; got {self.omega_n.tolist()}')
+        self.kp, self.kd = second_order_gains(self.omega_n, zeta)
+        self.on = self.omega_n > 0
+        self.reset()
+
+    def reset(self):
+        """Forget the state: the next update starts on its desired state."""
+        self.r = None
+        self.r_dot = None
+        self.a = None
+
+    def _acceleration(self, q_d, qd_d, qdd_d):
+        return qdd_d + self.kd * (qd_d - self.r_dot) + self.kp * (q_d - self.r)
+
+    def update(self, q_d, qd_d, qdd_d, dt):
+        """Advance one tick of ``dt`` s -> (r, r_dot, r_ddot) at the desired state's time."""
+        q_d, qd_d, qdd_d = (np.asarray(x, dtype=float) for x in (q_d, qd_d, qdd_d))
+        if self.r is None:
+            self.r, self.r_dot = q_d.copy(), qd_d.copy()
+        else:
+            a = self.a
+            self.r = np.where(self.on, self.r + self.r_dot * dt + 0.5 * a * dt * dt, q_d)
+            self.r_dot = np.where(self.on, self.r_dot + a * dt, qd_d)
+        self.a = np.where(self.on, self._acceleration(q_d, qd_d, qdd_d), qdd_d)
+        return self.r.copy(), self.r_dot.copy(), self.a.copy()
+
+
+class JointTrackingController:
+    """Feedback law of one command interface: desired joint state -> command.
 
     Parameters
     ----------
     params : JointControlParams
-    gravity : callable q -> G(q) (n,), N*m, or None
-        Gravity torques of the robot model; required for the effort interface.
-    mass_matrix : callable q -> M(q) (n, n), kg*m^2, or None
-        Joint-space inertia; required for the effort interface.
+    model : object with ``gravity(q)``, ``mass_matrix(q)``, ``nonlinear_effects(q, qd)``
+        The robot model (e.g. :class:`robolab_ros.manipulator.model.RobotModel`); required
+        for the effort interface.
     """
 
-    def __init__(self, params, gravity=None, mass_matrix=None):
-        if params.interface == 'effort' and (gravity is None or mass_matrix is None):
-            raise InputError('gravity, mass_matrix: the effort interface needs the robot '
-                             'model G(q) and M(q)')
+    def __init__(self, params, model=None):
+        if params.interface == 'effort' and model is None:
+            raise InputError('model: the effort interface needs the robot model (G(q), M(q), '
+                             'C(q, qd) qd)')
         self.params = params
-        self.gravity = gravity
-        self.mass_matrix = mass_matrix
-        self.n = len(params.max_velocity)
-        self.pid = PID(params.kp, params.ki, params.kd)
-        self.goal = None
-        self.q_ref = None
+        self.model = model
+        self.n = params.n
+        # the I term of the PID (conditional integration); P and D (on the measured velocity
+        # error, no differencing) are added in update
+        self.integrator = PID(0.0, params.ki, 0.0)
+        self.reference = ReferenceModel(params.reference_omega_n, params.reference_zeta)
 
     def reset(self):
-        self.pid.reset()
-        self.goal = None
-        self.q_ref = None
+        """Clear the integrator and the reference model."""
+        self.integrator.reset()
+        self.reference.reset()
 
-    def set_goal(self, q_goal):
-        """New joint goal, rad (n,). The reference starts from where it is now."""
-        q_goal = check_finite('q_goal', q_goal)
-        if q_goal.shape != (self.n,):
-            raise InputError(f'q_goal has {q_goal.size} values; expected {self.n}')
-        self.goal = q_goal.copy()
+    def _vec(self, name, v):
+        v = check_finite(name, v)
+        if v.shape != (self.n,):
+            raise DimensionError(f'{name} has shape {v.shape}; expected ({self.n},)')
+        return v
 
-    def update(self, q, qd, dt):
-        """One control tick: measured q (rad), qd (rad/s), tick length dt (s) -> command.
-
-        The command is rad (position), rad/s (velocity) or N*m (effort). Without a goal the
-        controller holds the first measured position.
-        """
-        q = check_finite('q', q)
-        qd = check_finite('qd', qd)
+    def update(self, q_d, qd_d, qdd_d, q, qd, dt):
+        """One tick: desired q_d (rad), qd_d (rad/s), qdd_d (rad/s^2), measured q, qd, tick
+        dt (s) -> command (rad, rad/s or N m, (n,))."""
+        q_d, qd_d, qdd_d = (self._vec(k, v) for k, v in
+                            (('q_d', q_d), ('qd_d', qd_d), ('qdd_d', qdd_d)))
+        q, qd = self._vec('q', q), self._vec('qd', qd)
         if not (dt > 0 and np.isfinite(dt)):
             raise InputError(f'dt must be a finite number > 0 s; got {dt}')
-        if self.q_ref is None:
-            self.q_ref = q.copy()
-        if self.goal is None:
-            self.goal = q.copy()
-        step = np.clip(self.goal - self.q_ref, -self.params.max_velocity * dt,
-                       self.params.max_velocity * dt)
-        self.q_ref = self.q_ref + step
-        qd_ref = step / dt
         p = self.params
-        if p.interface == 'position':
-            return self.q_ref + self.pid.update(self.q_ref, q, dt)
-        if p.interface == 'velocity':
-            return qd_ref + self.pid.update(self.q_ref, q, dt)
-        accel = p.effort_kp * (self.q_ref - q) + p.effort_kd * (qd_ref - qd)
-        return self.gravity(q) + self.mass_matrix(q) @ accel
+        if p.interface != 'effort':
+            r, r_dot, _ = self.reference.update(q_d, qd_d, qdd_d, dt)
+            e = r - q
+            at_rest = np.abs(r_dot) < p.integrate_below
+            correction = p.kp * e + self.integrator.update_error(np.where(at_rest, e, 0.0),
+                                                                 dt) + p.kd * (r_dot - qd)
+            return (r if p.interface == 'position' else r_dot) + correction
+        e = q_d - q
+        e_dot = qd_d - qd
+        m = self.model
+        if p.effort_law == 'pd_gravity':                                        # (3.6)
+            return m.gravity(q) + p.pd_kp * e + p.pd_kd * e_dot
+        if p.effort_law == 'inertia_pd':
+            return m.gravity(q) + m.mass_matrix(q) @ (p.effort_kp * e + p.effort_kd * e_dot)
+        # computed torque: M (qdd_d + Kd e_dot + Kp e) + C qd + G
+        return m.mass_matrix(q) @ (qdd_d + p.effort_kd * e_dot + p.effort_kp * e) + \
+            m.nonlinear_effects(q, qd)
 
-    @property
-    def goal_reached_reference(self):
-        """True once the reference has arrived at the goal (the arm may still settle)."""
-        return self.goal is not None and self.q_ref is not None and \
-            bool(np.all(self.q_ref == self.goal))
+
+def second_order_gains(omega_n, zeta=1.0):
+    """(Kp, Kd) = (omega_n^2, 2 zeta omega_n) of e_ddot + Kd e_dot + Kp e = 0 (2.3.2)."""
+    omega_n = np.asarray(omega_n, dtype=float)
+    return omega_n ** 2, 2.0 * zeta * omega_n
+
+
+def diagonal_pd_gains(M, omega_n, zeta=1.0):
+    """Gains (Kq, Dq) of 'pd_gravity' (3.6) scaled per joint by the diagonal of M:
+    Kq_j = omega_n^2 M_jj (N m/rad), Dq_j = 2 zeta omega_n M_jj (N m s/rad)."""
+    m = np.diag(check_finite('M', M))
+    kp, kd = second_order_gains(omega_n, zeta)
+    return kp * m, kd * m
+
+
+def pd_loop_spectral_radius(M, Kq, Dq, dt, delay_ticks=1):
+    """Spectral radius of the sampled PD loop tau = Kq e - Dq qd on M qdd = tau, linearised.
+
+    The plant M qdd = tau (gravity compensated exactly, velocity terms neglected: the
+    linearisation about rest at one configuration) is sampled with a zero-order hold of
+    ``dt`` and the torque applied ``delay_ticks`` ticks after the state it is computed from.
+    The loop is stable when the radius is below 1.
+
+    Parameters
+    ----------
+    M : array (n, n)
+        Joint-space inertia at the configuration (kg m^2).
+    Kq, Dq : array (n,) or (n, n)
+        Stiffness (N m/rad) and damping (N m s/rad); a vector is a diagonal gain; pass
+        ``M @ diag(Kp)`` for the inertia-weighted law.
+    dt : float
+        Control tick (s).
+    delay_ticks : int
+        Whole ticks between the measurement and the torque taking effect (>= 0).
+
+    Returns
+    -------
+    float
+    """
+    from scipy.linalg import expm
+
+    M = check_finite('M', M)
+    n = M.shape[0]
+    if M.shape != (n, n):
+        raise DimensionError(f'M has shape {M.shape}; expected (n, n)')
+    K = np.diag(Kq) if np.ndim(Kq) == 1 else np.asarray(Kq, dtype=float)
+    D = np.diag(Dq) if np.ndim(Dq) == 1 else np.asarray(Dq, dtype=float)
+    d = int(delay_ticks)
+    if d < 0 or not (dt > 0):
+        raise InputError(f'dt must be > 0 s and delay_ticks >= 0; got {dt}, {delay_ticks}')
+    Minv = np.linalg.inv(M)
+    # continuous plant x = [q, qd], xdot = A x + B tau, discretised exactly (ZOH)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]])
+    B = np.vstack([np.zeros((n, n)), Minv])
+    big = np.zeros((3 * n, 3 * n))
+    big[:2 * n, :2 * n] = A * dt
+    big[:2 * n, 2 * n:] = B * dt
+    E = expm(big)
+    Ad, Bd = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
+    Kx = -np.hstack([K, D])           # tau_k = Kx x_{k - d}   (reference 0)
+    # augmented state [x_k, tau_{k-1}, ..., tau_{k-d}]: tau applied at k is Kx x_{k-d}
+    if d == 0:
+        Acl = Ad + Bd @ Kx
+    else:
+        size = 2 * n + d * n
+        Acl = np.zeros((size, size))
+        Acl[:2 * n, :2 * n] = Ad
+        Acl[:2 * n, 2 * n + (d - 1) * n:] = Bd              # apply the oldest stored torque
+        Acl[2 * n:3 * n, :2 * n] = Kx                        # newest torque from x_k
+        for i in range(1, d):
+            Acl[2 * n + i * n:2 * n + (i + 1) * n, 2 * n + (i - 1) * n:2 * n + i * n] = \
+                np.eye(n)
+    return float(np.max(np.abs(np.linalg.eigvals(Acl))))
+
+
+def predicted_step_metrics(params, mass_diagonal=None, duration=3.0, dt=0.002,
+                           settling_band=0.02):
+    """Step response (2.3.2) each joint would have under the chosen law in the ideal case.
+
+    Position/velocity interfaces: the reference model (a perfect servo follows it); effort,
+    'computed_torque' and 'inertia_pd': e_ddot + Kd e_dot + Kp e = 0; 'pd_gravity':
+    M_jj e_ddot + Dq e_dot + Kq e = 0 with ``mass_diagonal`` (kg m^2). The closed forms are
+    the mass-spring-damper (2.20) of :class:`robolab_ros.control.lti.MassSpringDamper`.
+
+    Returns
+    -------
+    list of StepMetrics or None per joint
+        None where the law gives no model (reference_omega_n = 0: the servo alone decides).
+    """
+    from robolab_ros.control.lti import MassSpringDamper, step_metrics
+
+    n = params.n
+    if params.interface != 'effort':
+        kp, kd = second_order_gains(params.reference_omega_n, params.reference_zeta)
+        m = np.ones(n)
+    elif params.effort_law == 'pd_gravity':
+        if mass_diagonal is None:
+            raise InputError("mass_diagonal: 'pd_gravity' needs the diagonal of M(q)")
+        kp, kd, m = params.pd_kp, params.pd_kd, check_finite('mass_diagonal', mass_diagonal)
+    else:
+        kp, kd, m = params.effort_kp, params.effort_kd, np.ones(n)
+    t = np.arange(0.0, duration + dt / 2, dt)
+    out = []
+    for j in range(n):
+        if kp[j] <= 0:
+            out.append(None)
+            continue
+        msd = MassSpringDamper(m[j], kd[j], kp[j])
+        y = msd.state_space().response(t, u=np.full(t.size, kp[j])).y[:, 0]
+        out.append(step_metrics(t, y, final_value=1.0, settling_band=settling_band))
+    return out

@@ -4,4 +4,4 @@
 ``GRAPH`` object and a ``main(argv)``.
 """
 
-GRAPHS = ('manipulator',)
+GRAPHS = ('manipulator', 'vehicle', 'diff_drive')

@@ -1,4 +1,4 @@
-"""The manipulator graph: PyBullet iiwa plant + joint controller.
+"""The manipulator graph: PyBullet iiwa plant, planner, trajectory generator, joint controller.
 
 Copy this file to make your own graph: list the nodes, mark the plant, and run it
 (``python my_graph.py --duration 5``) or through ``robolab launch manipulator``.
@@ -12,7 +12,10 @@ from robolab_ros.launch.launcher import launch_main
 
 GRAPH = Graph('manipulator', nodes=(
     GraphNode('manipulator_plant', plant=True),
+    GraphNode('manipulator_planner'),
+    GraphNode('trajectory_generator'),
     GraphNode('joint_controller'),
+    GraphNode('endpoint_controller'),
 ))
 
 

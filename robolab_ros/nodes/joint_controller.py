@@ -1,11 +1,25 @@
-"""joint_controller: brings the arm to a joint goal (L3.3).
+"""joint_controller: executes joint trajectories like joint_trajectory_controller (L3.3, L8).
 
-Subscribes ``/joint_states`` (names reordered to ``joints``) and ``/goal_joints`` (a
-JointState with names and positions; names may be a subset: the other joints keep their
-goal), and on every joint state publishes one command on the forward-command topic of its
-``command_interface``: PID-corrected position setpoints, velocity commands, or PD plus
-gravity-compensation torques from pinocchio's G(q) (effort). The control law lives in
-:mod:`robolab_ros.control.joint_control`; this node only converts messages.
+Subscribes ``/joint_states`` (names reordered to ``joints``) and
+``/joint_trajectory_controller/joint_trajectory`` (trajectory_msgs/JointTrajectory: the
+topic a real robot's joint_trajectory_controller listens on), and on every joint state
+publishes one command on the forward-command topic of its ``command_interface``.
+
+- Trajectory execution (validation, interpolation, start time, path and goal tolerances,
+  ``goal_time``): :mod:`robolab_ros.trajectories.execution`; it holds the first measured
+  position until a trajectory arrives.
+- The feedback law of the interface (PID on the position or velocity interface through a
+  reference model; PD + gravity compensation (3.6), its inertia-weighted form, or computed
+  torque on the effort interface): :mod:`robolab_ros.control.joint_control`.
+
+With ``accept_goal_joints`` the node also takes ``/goal_joints`` (sensor_msgs/JointState,
+a subset of the joints allowed) and moves there by a one-point trajectory timed by the
+shortest cubic within ``max_velocity`` / ``max_acceleration``; in the full graph
+``/goal_joints`` goes to the manipulator planner instead, so this is off by default.
+
+At start it logs the step response its gains give in the ideal case (overshoot, 2 %
+settling time) against ``step_overshoot_max`` / ``step_settling_time_max``, the spec the
+graph tests check the measured joint step response against.
 """
 
 import sys
@@ -14,85 +28,230 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
 
-from robolab_ros.control.joint_control import (INTERFACES, JointControlParams,
-                                               JointGoalController)
+from robolab_ros.control.joint_control import (EFFORT_LAWS, INTERFACES, JointControlParams,
+                                               JointTrackingController,
+                                               predicted_step_metrics)
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.nodes.params import Param, ParameterError, declare_all, finite_list, one_of
+from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
+                                      non_negative, one_of, positive)
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES
+from robolab_ros.nodes.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY
 from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
+from robolab_ros.trajectories.execution import (RawTrajectory, Tolerances, TrajectoryExecutor,
+                                                TrajectoryRejected, validate_trajectory)
+from robolab_ros.trajectories.profiles import CubicProfile
+
+# 'pd_gravity' defaults: omega_n = 10 rad/s, zeta = 1 scaled by M_jj at the ready pose
+# (joint_control.diagonal_pd_gains), N m/rad and N m s/rad
+_PD_KP = [172.0, 247.0, 52.3, 53.7, 1.26, 0.876, 0.1]
+_PD_KD = [34.3, 49.4, 10.5, 10.7, 0.253, 0.175, 0.02]
+
+MODES = ('joint', 'endpoint_position', 'endpoint_force')   # as the endpoint controller's
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
     'tip_frame': Param(IIWA_TIP_FRAME, 'endpoint frame of the URDF'),
     'joints': Param(list(IIWA_JOINTS), 'joint names, in command order'),
     'command_interface': Param('position', 'command topic to publish on', one_of(*INTERFACES)),
-    'kp': Param([0.1] * 7, 'PID kp per joint (position/velocity interfaces)', finite_list()),
-    'ki': Param([1.0] * 7, 'PID ki per joint, 1/s', finite_list()),
-    'kd': Param([0.0] * 7, 'PID kd per joint, s', finite_list()),
-    'effort_kp': Param([100.0] * 7, 'effort PD stiffness per joint, 1/s^2 (times M(q))',
-                       finite_list()),
-    'effort_kd': Param([20.0] * 7, 'effort PD damping per joint, 1/s (times M(q))',
-                       finite_list()),
-    'max_velocity': Param([1.0] * 7, 'reference speed towards the goal per joint, rad/s',
+    'mode': Param('joint', "which controller commands the plant: 'joint' (this one), "
+                  "'endpoint_position' or 'endpoint_force' (the endpoint controller; this node "
+                  'then stays idle)', one_of(*MODES)),
+    'kp': Param([0.1] * 7, 'position interface: PID kp per joint (dimensionless)',
+                finite_list()),
+    'ki': Param([1.0] * 7, 'position interface: PID ki per joint, 1/s', finite_list()),
+    'kd': Param([0.0] * 7, 'position interface: PID kd per joint, s', finite_list()),
+    'velocity_kp': Param([10.0] * 7, 'velocity interface: PID kp per joint, 1/s',
+                         finite_list()),
+    'velocity_ki': Param([1.0] * 7, 'velocity interface: PID ki per joint, 1/s^2',
+                         finite_list()),
+    'velocity_kd': Param([0.0] * 7, 'velocity interface: PID kd per joint (dimensionless)',
+                         finite_list()),
+    'reference_omega_n': Param([10.0] * 7, 'position/velocity interfaces: natural frequency '
+                               'of the reference model per joint, rad/s (0 = the desired '
+                               'state goes straight to the motor)', finite_list()),
+    'reference_zeta': Param(1.0, 'damping ratio of the reference model', positive),
+    'integrate_below': Param(0.01, 'position/velocity interfaces: integrate a joint\'s error '
+                             'only while its reference speed is below this, rad/s', positive),
+    'effort_law': Param('computed_torque', 'effort interface law', one_of(*EFFORT_LAWS)),
+    'effort_kp': Param([100.0] * 7, "effort 'computed_torque'/'inertia_pd' stiffness per "
+                       'joint, 1/s^2 (times M(q))', finite_list()),
+    'effort_kd': Param([20.0] * 7, "effort 'computed_torque'/'inertia_pd' damping per joint, "
+                       '1/s (times M(q))', finite_list()),
+    'pd_kp': Param(list(_PD_KP), "effort 'pd_gravity' (3.6) stiffness per joint, N m/rad",
+                   finite_list()),
+    'pd_kd': Param(list(_PD_KD), "effort 'pd_gravity' damping per joint, N m s/rad",
+                   finite_list()),
+    'path_tolerance': Param([0.0] * 7, 'largest position error per joint while moving, rad '
+                            '(constraints.<joint>.trajectory; 0 = not enforced)',
+                            finite_list()),
+    'goal_tolerance': Param([0.0] * 7, 'largest position error per joint at the goal, rad '
+                            '(constraints.<joint>.goal; 0 = not enforced)', finite_list()),
+    'stopped_velocity_tolerance': Param(0.01, 'largest velocity error at the goal, rad/s '
+                                        '(0 = not enforced)', non_negative),
+    'goal_time': Param(0.0, 's after the last point by which the goal tolerances must hold '
+                       '(0 = wait for ever)', non_negative),
+    'allow_partial_joints_goal': Param(False, 'accept trajectories for a subset of joints'),
+    'allow_nonzero_velocity_at_trajectory_end': Param(False, 'accept a moving last point'),
+    'open_loop_control': Param(False, 'start new trajectories from the last desired state '
+                               'instead of the measured one'),
+    'allow_trajectory_replacement': Param(True, 'a trajectory stamped in the future waits '
+                                          'for its stamp while the current one goes on'),
+    'accept_goal_joints': Param(False, 'also take /goal_joints directly (off in the full '
+                                'graph, where the planner takes them)'),
+    'max_velocity': Param([1.0] * 7, 'direct /goal_joints moves: speed limit per joint, rad/s',
                           finite_list()),
+    'max_acceleration': Param([2.0] * 7, 'direct /goal_joints moves: acceleration limit per '
+                              'joint, rad/s^2', finite_list()),
+    'step_overshoot_max': Param(5.0, 'step-response spec: largest overshoot, %',
+                                non_negative),
+    'step_settling_time_max': Param(1.0, 'step-response spec: largest 2 % settling time, s',
+                                    positive),
 }
+
+_PER_JOINT = ('kp', 'ki', 'kd', 'velocity_kp', 'velocity_ki', 'velocity_kd',
+              'reference_omega_n', 'effort_kp', 'effort_kd', 'pd_kp', 'pd_kd',
+              'path_tolerance', 'goal_tolerance', 'max_velocity', 'max_acceleration')
+
+
+def _stamp(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def raw_trajectory(msg):
+    """trajectory_msgs/JointTrajectory -> :class:`RawTrajectory` (plain data)."""
+    points = [(_stamp(p.time_from_start), list(p.positions), list(p.velocities),
+               list(p.accelerations), list(p.effort)) for p in msg.points]
+    return RawTrajectory(tuple(msg.joint_names), _stamp(msg.header.stamp), points)
 
 
 class JointController(Node):
     def __init__(self):
         super().__init__('joint_controller')
-        self.p = declare_all(self, PARAMETERS)
-        self.joints = list(self.p.joints)
+        self.p = p = declare_all(self, PARAMETERS)
+        self.joints = list(p.joints)
         n = len(self.joints)
-        for name in ('kp', 'ki', 'kd', 'effort_kp', 'effort_kd', 'max_velocity'):
-            if len(getattr(self.p, name)) != n:
-                raise ParameterError(f'parameter {name!r} has {len(getattr(self.p, name))} '
+        for name in _PER_JOINT:
+            if len(getattr(p, name)) != n:
+                raise ParameterError(f'parameter {name!r} has {len(getattr(p, name))} '
                                      f'values; expected {n} (one per joint)')
-        self.model = RobotModel.from_urdf(resolve_urdf(self.p.robot_description),
-                                          self.p.tip_frame, joint_names=self.joints)
-        gains = JointControlParams(self.p.command_interface, self.p.kp, self.p.ki, self.p.kd,
-                                   self.p.effort_kp, self.p.effort_kd, self.p.max_velocity)
-        self.ctrl = JointGoalController(gains, gravity=self.model.gravity,
-                                        mass_matrix=self.model.mass_matrix)
+        for name in ('max_velocity', 'max_acceleration'):
+            if min(getattr(p, name)) <= 0:
+                raise ParameterError(f'parameter {name!r} = {getattr(p, name)} is invalid; '
+                                     'allowed: values > 0')
+        self.model = RobotModel.from_urdf(resolve_urdf(p.robot_description), p.tip_frame,
+                                          joint_names=self.joints)
+        velocity = p.command_interface == 'velocity'
+        gains = JointControlParams(
+            p.command_interface, p.velocity_kp if velocity else p.kp,
+            p.velocity_ki if velocity else p.ki, p.velocity_kd if velocity else p.kd,
+            p.effort_law, p.effort_kp, p.effort_kd, p.pd_kp, p.pd_kd, p.reference_omega_n,
+            p.reference_zeta, p.integrate_below)
+        self.law = JointTrackingController(gains, self.model)
+        tol = Tolerances(p.path_tolerance, p.goal_tolerance, p.stopped_velocity_tolerance,
+                         p.goal_time)
+        self.traj_exec = TrajectoryExecutor(n, tol, self.joints, p.open_loop_control,
+                                           p.allow_trajectory_replacement)
         self.last_stamp = None
-        self.pending_goal = None  # a goal that came before the first joint state
+        self.last_q = None
         self.order = None  # index map from a JointState's names to self.joints
         self.pub = self.create_publisher(Float64MultiArray,
-                                         COMMAND_TOPICS[self.p.command_interface], 10)
-        self.create_subscription(JointState, JOINT_STATES, self._on_state, 10)
-        self.create_subscription(JointState, GOAL_JOINTS, self._on_goal, 10)
+                                         COMMAND_TOPICS[p.command_interface], 10)
+        self.create_subscription(JointState, JOINT_STATES, self._on_state, 1)
+        self.create_subscription(JointTrajectory, JOINT_TRAJECTORY, self._on_trajectory, 10)
+        if p.accept_goal_joints:
+            self.create_subscription(JointState, GOAL_JOINTS, self._on_goal, 10)
+        self.gains = gains
+        if p.mode != 'joint':
+            self.get_logger().info(f'mode {p.mode!r}: the endpoint controller commands the '
+                                   'plant; the joint controller stays idle')
+
+    def _log_step_spec(self, q):
+        pred = predicted_step_metrics(self.gains, np.diag(self.model.mass_matrix(q)))
+        law = self.p.effort_law if self.p.command_interface == 'effort' else 'PID + reference'
+        spec = (f'step spec: overshoot <= {self.p.step_overshoot_max:g} %, settling (2 %) <= '
+                f'{self.p.step_settling_time_max:g} s')
+        known = [m for m in pred if m is not None]
+        if not known:
+            self.get_logger().info(f'{self.p.command_interface} interface, {law}; {spec}; no '
+                                   'model prediction (the motor servo alone shapes a step)')
+            return
+        os_max = max(m.overshoot_percent for m in known)
+        ts = [m.settling_time for m in known]
+        ts_max = None if any(x is None for x in ts) else max(ts)
+        line = (f'{self.p.command_interface} interface, {law}; {spec}; ideal response of these '
+                f'gains: overshoot {os_max:.2f} %, settling '
+                f'{"never" if ts_max is None else f"{ts_max:.3f} s"}')
+        if ts_max is None or os_max > self.p.step_overshoot_max or \
+                ts_max > self.p.step_settling_time_max:
+            self.get_logger().warn(line + ': misses the spec')
+        else:
+            self.get_logger().info(line)
+
+    # -- trajectories ----------------------------------------------------------------------
+    def _hold_reference(self):
+        q = self.traj_exec.desired_position()
+        return q if q is not None else self.last_q
+
+    def _on_trajectory(self, msg):
+        if self.p.mode != 'joint':
+            return
+        if self.last_q is None:
+            self.get_logger().error('rejected trajectory: no /joint_states received yet',
+                                    throttle_duration_sec=1.0)
+            return
+        try:
+            traj = validate_trajectory(
+                raw_trajectory(msg), joints=self.joints, now=self.last_stamp,
+                hold=self._hold_reference(),
+                allow_partial_joints_goal=self.p.allow_partial_joints_goal,
+                allow_nonzero_velocity_at_trajectory_end=(
+                    self.p.allow_nonzero_velocity_at_trajectory_end),
+                lower=self.model.lower, upper=self.model.upper)
+        except TrajectoryRejected as exc:
+            self.get_logger().error(f'rejected trajectory: {exc}', throttle_duration_sec=1.0)
+            return
+        self.traj_exec.set_trajectory(traj)
 
     def _on_goal(self, msg):
+        if self.p.mode != 'joint':
+            return
+        if self.last_q is None:
+            self.get_logger().error('rejected /goal_joints: no /joint_states received yet',
+                                    throttle_duration_sec=1.0)
+            return
         names, pos = list(msg.name), np.asarray(msg.position, dtype=float)
-        unknown = [x for x in names if x not in self.joints]
-        if unknown or len(names) != len(pos) or not names:
-            self.get_logger().error(
-                f'rejected /goal_joints: names {names} (unknown: {unknown}) with '
-                f'{len(pos)} positions; expected names from {self.joints}, one position each')
+        hold = self._hold_reference()
+        goal = hold.copy()
+        try:
+            if len(names) != len(pos) or not names:
+                raise TrajectoryRejected(f'names {names} with {len(pos)} positions; expected '
+                                         f'names from {self.joints}, one position each')
+            unknown = [x for x in names if x not in self.joints]
+            if unknown:
+                raise TrajectoryRejected(f'unknown joints {unknown}; expected names from '
+                                         f'{self.joints}')
+            if not np.all(np.isfinite(pos)):
+                raise TrajectoryRejected(f'non-finite positions {pos.tolist()}')
+            for name, v in zip(names, pos):
+                goal[self.joints.index(name)] = v
+            T = CubicProfile.from_limits(hold, goal, self.p.max_velocity,
+                                         self.p.max_acceleration).duration
+            raw = RawTrajectory(tuple(self.joints), 0.0, [(T, goal.tolist(), [0.0] * len(goal),
+                                                           [])])
+            traj = validate_trajectory(raw, joints=self.joints, now=self.last_stamp, hold=hold,
+                                       lower=self.model.lower, upper=self.model.upper)
+        except TrajectoryRejected as exc:
+            self.get_logger().error(f'rejected /goal_joints: {exc}', throttle_duration_sec=1.0)
             return
-        if not np.all(np.isfinite(pos)):
-            self.get_logger().error(f'rejected /goal_joints: non-finite positions {pos.tolist()}')
-            return
-        idx = [self.joints.index(x) for x in names]
-        lo, hi = self.model.lower[idx], self.model.upper[idx]
-        bad = [(names[i], pos[i], lo[i], hi[i]) for i in range(len(idx))
-               if not lo[i] <= pos[i] <= hi[i]]
-        if bad:
-            j, v, a, b = bad[0]
-            self.get_logger().error(f'rejected /goal_joints: {j} = {v:.4f} rad is outside its '
-                                    f'limits [{a:.4f}, {b:.4f}]')
-            return
-        goal = self.ctrl.goal.copy() if self.ctrl.goal is not None else None
-        if goal is None:
-            self.pending_goal = (idx, pos)
-            return
-        goal[idx] = pos
-        self.ctrl.set_goal(goal)
-        self.get_logger().info(f'new goal {np.round(goal, 4).tolist()}')
+        self.traj_exec.set_trajectory(traj)
+        self.get_logger().info(f'new goal {np.round(goal, 4).tolist()} in {T:.3f} s')
 
+    # -- control tick ----------------------------------------------------------------------
     def _on_state(self, msg):
+        if self.p.mode != 'joint':
+            return
         if self.order is None or len(msg.name) != len(self.order):
             try:
                 self.order = [list(msg.name).index(j) for j in self.joints]
@@ -101,21 +260,34 @@ class JointController(Node):
                                        f'{self.joints}', throttle_duration_sec=1.0)
                 self.order = None
                 return
-        q = np.asarray(msg.position, dtype=float)[self.order]
-        qd = np.asarray(msg.velocity, dtype=float)[self.order]
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if self.last_stamp is None or t <= self.last_stamp:
-            self.last_stamp = t
-            if self.ctrl.goal is None:
-                self.ctrl.set_goal(q)
-                pending = self.pending_goal
-                if pending is not None:
-                    goal = q.copy()
-                    goal[pending[0]] = pending[1]
-                    self.ctrl.set_goal(goal)
+        try:
+            q = np.asarray(msg.position, dtype=float)[self.order]
+            qd = np.asarray(msg.velocity, dtype=float)[self.order]
+        except IndexError:
+            self.get_logger().warn(f'/joint_states has {len(msg.position)} positions and '
+                                   f'{len(msg.velocity)} velocities; expected '
+                                   f'{len(msg.name)} each', throttle_duration_sec=1.0)
             return
-        dt, self.last_stamp = t - self.last_stamp, t
-        cmd = self.ctrl.update(q, qd, dt)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            self.get_logger().warn(f'/joint_states holds non-finite values: position '
+                                   f'{q.tolist()}, velocity {qd.tolist()}',
+                                   throttle_duration_sec=1.0)
+            return
+        t = _stamp(msg.header.stamp)
+        first = self.last_stamp is None
+        dt = None if first else t - self.last_stamp
+        if not first and dt <= 0:
+            return  # a repeated or older state: nothing new to act on
+        self.last_stamp, self.last_q = t, q
+        sample = self.traj_exec.update(t, q, qd)
+        for event, message in sample.events:
+            log = self.get_logger().info if event in ('accepted', 'succeeded') else \
+                self.get_logger().error
+            log(message)
+        if first:
+            self._log_step_spec(q)
+            return
+        cmd = self.law.update(sample.q, sample.qd, sample.qdd, q, qd, dt)
         self.pub.publish(Float64MultiArray(data=cmd.tolist()))
 
 

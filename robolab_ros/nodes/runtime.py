@@ -8,6 +8,7 @@ the executor here and every node follows.
 
 import signal
 import sys
+import threading
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
@@ -23,6 +24,15 @@ except ImportError:  # pragma: no cover - older rclpy
 
 SPIN_TIMEOUT_S = 0.1
 
+# Set by SIGINT/SIGTERM (see run_node): loops end between callbacks, then the context is
+# shut down, so no callback ever publishes into a dead context.
+_STOP = threading.Event()
+
+
+def running(context):
+    """True until shutdown or a stop signal: the condition of every spin or stepping loop."""
+    return rclpy.ok(context=context) and not _STOP.is_set()
+
 
 def make_executor(context=None):
     """A new executor of the measured-best kind."""
@@ -33,11 +43,11 @@ def spin(node, executor=None):
     """Spin ``node`` until shutdown, with the EventsExecutor timeout trap handled."""
     executor = executor or make_executor(node.context)
     executor.add_node(node)
-    while rclpy.ok(context=node.context):
+    while running(node.context):
         try:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
         except Exception:
-            if rclpy.ok(context=node.context):
+            if running(node.context):
                 raise
             return  # a callback interrupted by shutdown (Ctrl-C) is not an error
 
@@ -46,20 +56,17 @@ def run_node(node_factory, args=None, spin_fn=spin):
     """``main`` of every node, as on Jazzy (demo_nodes_py ``talker.py``).
 
     ``spin_fn(node)`` runs until shutdown (default :func:`spin`; a plant passes its own
-    stepping loop). SIGINT and SIGTERM shut the context down between callbacks (rclpy's own
-    SIGINT handler would raise KeyboardInterrupt inside whichever callback runs and log it as
-    FATAL), so Ctrl-C is a clean exit 0. A parameter that fails validation stops the node with
+    stepping loop, ending when :func:`running` turns false). SIGINT and SIGTERM only set a
+    stop flag; the loop ends between callbacks and the context is shut down after it (rclpy's
+    own SIGINT handler would raise KeyboardInterrupt inside whichever callback runs, and an
+    early shutdown makes a running callback's publish fail: both logged as FATAL), so Ctrl-C
+    is a clean exit 0. A parameter that fails validation stops the node with
     one line and exit code 2. A callback exception propagates and the process exits
     non-zero, never 0.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping = []
-
-    def on_signal(*_):
-        stopping.append(True)
-        rclpy.try_shutdown()
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, on_signal)
+        signal.signal(sig, lambda *_: _STOP.set())
     node = None
     code = 0
     try:
@@ -73,9 +80,9 @@ def run_node(node_factory, args=None, spin_fn=spin):
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
     except Exception:
-        if not stopping:
+        if not _STOP.is_set():
             raise
-        # stopped while still starting up (e.g. creating publishers): a clean exit
+        # stopped while still starting up: a clean exit
     finally:
         if node is not None:
             node.destroy_node()

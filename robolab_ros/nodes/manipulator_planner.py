@@ -1,0 +1,184 @@
+"""manipulator_planner: goals in, checked paths out for the trajectory generator (L8).
+
+Subscribes
+
+- ``/goal_pose`` (geometry_msgs/PoseStamped, ``frame_id`` = ``base_frame`` or empty): the
+  goal is checked with IK, then the straight line from the current endpoint pose by IK at
+  every sample; when the line leaves the workspace a retreat via point is tried
+  (:mod:`robolab_ros.trajectories.planning`). Published as a geometry_msgs/PoseArray on
+  ``/manipulator_planner/cartesian_path`` (the via pose if any, then the goal, in
+  ``base_frame``): straight lines from wherever the endpoint is commanded through each pose;
+- ``/goal_joints`` (sensor_msgs/JointState: names and positions, a subset of the joints
+  allowed): names, NaN and joint limits are checked; published as a
+  trajectory_msgs/JointTrajectory on ``/manipulator_planner/joint_path`` with one point
+  (positions only, ``time_from_start`` 0: untimed);
+- ``/joint_states``: the current position, the start of a Cartesian plan.
+
+A rejected goal is one error line naming what is wrong; nothing is published, so the current
+motion continues. A goal that arrives before the first joint state or before the trajectory
+generator has subscribed waits (the latest one) and goes out then.
+"""
+
+import sys
+
+import numpy as np
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from robolab_ros import rotations
+from robolab_ros.manipulator.model import RobotModel
+from robolab_ros.nodes.params import Param, declare_all, finite_list, non_negative, positive
+from robolab_ros.nodes.runtime import run_node
+from robolab_ros.nodes.topics import (GOAL_JOINTS, GOAL_POSE, JOINT_STATES, LATCHED,
+                                      PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
+from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
+from robolab_ros.trajectories.planning import (PlanRejected, check_joint_goal, check_pose,
+                                               plan_cartesian)
+
+PARAMETERS = {
+    'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
+    'tip_frame': Param(IIWA_TIP_FRAME, 'endpoint frame of the URDF'),
+    'tool_offset': Param([0.0, 0.0, 0.0], 'endpoint position in tip_frame, m',
+                         finite_list(3)),
+    'base_frame': Param(IIWA_BASE_FRAME, 'frame of the goals and paths'),
+    'joints': Param(list(IIWA_JOINTS), 'joint names'),
+    'path_step': Param(0.01, 'largest distance between IK checks along a line, m', positive),
+    'path_angle_step': Param(0.05, 'largest rotation between IK checks along a line, rad',
+                             positive),
+    'max_jump': Param(0.2, 'largest joint change between IK checks, rad (more: the line '
+                      'leaves the workspace)', positive),
+    'ik_tol': Param(1e-4, 'IK tolerance of the checks, m and rad', positive),
+    'goal_seeds': Param(8, 'random IK seeds for the goal reachability check',
+                        non_negative),
+}
+
+
+class ManipulatorPlanner(Node):
+    def __init__(self):
+        super().__init__('manipulator_planner')
+        self.p = p = declare_all(self, PARAMETERS)
+        self.joints = list(p.joints)
+        self.model = RobotModel.from_urdf(resolve_urdf(p.robot_description), p.tip_frame,
+                                          joint_names=self.joints,
+                                          tool_offset=p.tool_offset if any(p.tool_offset)
+                                          else None)
+        self.q = None
+        self.order = None
+        self.pending = None    # a goal message waiting for the first joint state
+        self.outgoing = None   # (publisher, msg) waiting for the generator to subscribe
+        self.waiting_logged = False
+        self.joint_pub = self.create_publisher(JointTrajectory, PLANNER_JOINT_PATH, LATCHED)
+        self.cart_pub = self.create_publisher(PoseArray, PLANNER_CARTESIAN_PATH, LATCHED)
+        # raw: 500 Hz of joint states are only stored; one is decoded when a goal needs it
+        self.latest_state = None
+        self.create_subscription(JointState, JOINT_STATES, self._on_state_raw, 1, raw=True)
+        self.create_subscription(PoseStamped, GOAL_POSE, self._on_goal_pose, 10)
+        self.create_subscription(JointState, GOAL_JOINTS, self._on_goal_joints, 10)
+
+    def _on_state_raw(self, data):
+        self.latest_state = data
+        if self.q is None or self.pending is not None or self.outgoing is not None:
+            self._on_state(deserialize_message(data, JointState))
+
+    def _refresh(self):
+        """Decode the latest joint state into ``self.q``."""
+        if self.latest_state is not None:
+            self._decode(deserialize_message(self.latest_state, JointState))
+
+    def _decode(self, msg):
+        if self.order is None or len(msg.name) != len(self.order):
+            try:
+                self.order = [list(msg.name).index(j) for j in self.joints]
+            except ValueError:
+                self.get_logger().warn(f'/joint_states names {list(msg.name)} do not hold '
+                                       f'{self.joints}', throttle_duration_sec=1.0)
+                self.order = None
+                return
+        try:
+            q = np.asarray(msg.position, dtype=float)[self.order]
+        except IndexError:
+            return
+        if np.all(np.isfinite(q)):
+            self.q = q
+
+    def _on_state(self, msg):
+        self._decode(msg)
+        if self.q is None:
+            return
+        if self.pending is not None:
+            handler, goal = self.pending
+            self.pending = None
+            handler(goal)
+        if self.outgoing is not None:
+            self._send(*self.outgoing)
+
+    def _send(self, pub, msg):
+        if pub.get_subscription_count() == 0:
+            if not self.waiting_logged:
+                self.get_logger().info(f'waiting for the trajectory generator to subscribe to '
+                                       f'{pub.topic_name}')
+                self.waiting_logged = True
+            self.outgoing = (pub, msg)
+            return
+        pub.publish(msg)
+        self.outgoing = None
+
+    def _on_goal_joints(self, msg):
+        self._refresh()
+        if self.q is None:
+            self.pending = (self._on_goal_joints, msg)
+            return
+        try:
+            names, pos = check_joint_goal(msg.name, msg.position, self.joints,
+                                          self.model.lower, self.model.upper)
+        except PlanRejected as exc:
+            self.get_logger().error(f'rejected /goal_joints: {exc}')
+            return
+        out = JointTrajectory()
+        out.header.stamp = msg.header.stamp
+        out.joint_names = list(names)
+        out.points = [JointTrajectoryPoint(positions=pos.tolist())]
+        self.get_logger().info(f'joint goal {dict(zip(names, np.round(pos, 4).tolist()))}')
+        self._send(self.joint_pub, out)
+
+    def _on_goal_pose(self, msg):
+        self._refresh()
+        if self.q is None:
+            self.pending = (self._on_goal_pose, msg)
+            return
+        frame = msg.header.frame_id
+        try:
+            if frame not in ('', self.p.base_frame):
+                raise PlanRejected(f"header.frame_id is {frame!r}; goals are in "
+                                   f"'{self.p.base_frame}'")
+            pp, o = msg.pose.position, msg.pose.orientation
+            T_goal = check_pose([pp.x, pp.y, pp.z], [o.w, o.x, o.y, o.z])
+            plan = plan_cartesian(self.model, self.q, T_goal, step=self.p.path_step,
+                                  angle_step=self.p.path_angle_step, max_jump=self.p.max_jump,
+                                  ik_tol=self.p.ik_tol, goal_seeds=self.p.goal_seeds)
+        except PlanRejected as exc:
+            self.get_logger().error(f'rejected /goal_pose: {exc}')
+            return
+        out = PoseArray()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = self.p.base_frame
+        for T in plan.poses:
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in T[:3, 3])
+            x, y, z, w = rotations.quat_to_xyzw(rotations.quat_from_matrix(T[:3, :3]))
+            pose.orientation.x, pose.orientation.y = float(x), float(y)
+            pose.orientation.z, pose.orientation.w = float(z), float(w)
+            out.poses.append(pose)
+        self.get_logger().info(f'pose goal: {plan.message}')
+        self._send(self.cart_pub, out)
+
+
+def main(args=None):
+    return run_node(ManipulatorPlanner, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,227 @@
+"""Joint control laws (L3.3, 3.6, 6.5): PID with a reference model for the position and
+velocity interfaces; PD + gravity (3.6), inertia-weighted PD + G and computed torque for the
+effort interface. References: pinocchio's RNEA (tau = M a + C qd + G), closed-form second-order
+responses, closed-loop simulation of the iiwa by pinocchio's ABA (forward dynamics (6.8)) at a
+2 ms tick with one tick of delay, and the step-response metrics of the LTI core.
+"""
+
+import numpy as np
+import pytest
+
+from robolab_ros.control.joint_control import (JointControlParams, JointTrackingController,
+                                               ReferenceModel, diagonal_pd_gains,
+                                               pd_loop_spectral_radius, predicted_step_metrics,
+                                               second_order_gains)
+from robolab_ros.control.lti import step_metrics
+from robolab_ros.errors import DimensionError, InputError
+from robolab_ros.manipulator.model import RobotModel
+from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
+from robolab_ros.trajectories.profiles import QuinticProfile
+
+READY = np.array([0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0])
+DT = 0.002
+
+
+@pytest.fixture(scope='module')
+def iiwa():
+    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
+
+
+def params(interface, law='computed_torque', n=7, **kw):
+    base = dict(kp=[0.1] * n, ki=[1.0] * n, kd=[0.0] * n, effort_law=law,
+                effort_kp=[100.0] * n, effort_kd=[20.0] * n, pd_kp=[50.0] * n, pd_kd=[5.0] * n,
+                reference_omega_n=[10.0] * n)
+    base.update(kw)
+    return JointControlParams(interface, **base)
+
+
+# --------------------------------------------------------------------------- the laws
+
+def test_position_and_velocity_laws_without_reference_model_are_jtc_pid():
+    n = 2
+    p = params('position', n=n, kp=[2.0, 0.5], ki=[10.0, 0.0], kd=[0.1, 0.2],
+               reference_omega_n=[0.0, 0.0], integrate_below=np.inf)
+    c = JointTrackingController(p)
+    q_d, qd_d = np.array([1.0, -1.0]), np.array([0.5, 0.0])
+    q, qd = np.array([0.8, -0.9]), np.array([0.3, 0.1])
+    e, e_dot = q_d - q, qd_d - qd
+    u1 = c.update(q_d, qd_d, np.zeros(n), q, qd, 0.01)
+    np.testing.assert_allclose(u1, q_d + [2, 0.5] * e + [10 * 0.01, 0] * e + [0.1, 0.2] * e_dot)
+    u2 = c.update(q_d, qd_d, np.zeros(n), q, qd, 0.01)          # the integral grows
+    np.testing.assert_allclose(u2 - u1, [10 * 0.01 * e[0], 0.0])
+    v = JointTrackingController(params('velocity', n=n, kp=[3.0, 3.0], ki=[0, 0], kd=[0, 0],
+                                       reference_omega_n=[0, 0]))
+    np.testing.assert_allclose(v.update(q_d, qd_d, np.zeros(n), q, qd, 0.01), qd_d + 3 * e)
+
+
+def test_the_integral_acts_only_while_the_reference_is_at_rest():
+    p = params('position', n=2, kp=[0.0, 0.0], ki=[10.0, 10.0], kd=[0.0, 0.0],
+               reference_omega_n=[0.0, 0.0], integrate_below=0.01)
+    c = JointTrackingController(p)
+    q_d, qd_d = np.array([1.0, 1.0]), np.array([0.5, 0.005])    # joint 0 moving, 1 at rest
+    q = np.zeros(2)
+    for _ in range(10):
+        u = c.update(q_d, qd_d, np.zeros(2), q, np.zeros(2), 0.01)
+    np.testing.assert_allclose(u - q_d, [0.0, 10 * 10 * 0.01 * 1.0])
+
+
+def test_effort_laws_against_pinocchio_rnea(iiwa):
+    rng = np.random.default_rng(3)
+    q = READY + rng.normal(0, 0.2, 7)
+    qd = rng.normal(0, 0.5, 7)
+    q_d, qd_d, qdd_d = q + rng.normal(0, 0.05, 7), rng.normal(0, 0.5, 7), rng.normal(0, 1, 7)
+    e, e_dot = q_d - q, qd_d - qd
+    ct = JointTrackingController(params('effort', 'computed_torque'), iiwa)
+    # computed torque = M (qdd_d + Kd e_dot + Kp e) + C qd + G = RNEA(q, qd, a)
+    np.testing.assert_allclose(ct.update(q_d, qd_d, qdd_d, q, qd, DT),
+                               iiwa.rnea(q, qd, qdd_d + 20 * e_dot + 100 * e), atol=1e-9)
+    ipd = JointTrackingController(params('effort', 'inertia_pd'), iiwa)
+    np.testing.assert_allclose(ipd.update(q_d, qd_d, qdd_d, q, qd, DT),
+                               iiwa.rnea(q, np.zeros(7), 20 * e_dot + 100 * e), atol=1e-9)
+    pdg = JointTrackingController(params('effort', 'pd_gravity'), iiwa)
+    np.testing.assert_allclose(pdg.update(q_d, qd_d, qdd_d, q, qd, DT),
+                               iiwa.rnea(q, np.zeros(7), np.zeros(7)) + 50 * e + 5 * e_dot,
+                               atol=1e-9)
+
+
+# --------------------------------------------------------------------------- reference model
+
+def test_reference_model_passes_a_consistent_trajectory_and_shapes_a_step():
+    prof = QuinticProfile([0.0, 1.0], [1.0, -0.5], 1.5)
+    ref = ReferenceModel([10.0, 10.0])
+    t = np.arange(0.0, 2.0, DT)
+    q, qd, qdd = prof.sample(t)
+    r = np.array([ref.update(q[k], qd[k], qdd[k], DT)[0] for k in range(t.size)])
+    assert np.abs(r - q).max() < 1e-3                     # follows without lag
+    step = ReferenceModel([10.0, 0.0])
+    y = np.array([step.update(np.array([1.0, 1.0]) if k else np.zeros(2), np.zeros(2),
+                              np.zeros(2), DT)[0] for k in range(1500)])
+    tt = np.arange(1500) * DT - DT
+    closed = 1.0 - (1.0 + 10.0 * tt) * np.exp(-10.0 * tt)   # critically damped, omega_n 10
+    assert np.abs(y[1:, 0] - closed[1:]).max() < 0.02
+    np.testing.assert_array_equal(y[1:, 1], 1.0)            # omega_n = 0: passed through
+
+
+# --------------------------------------------------------------------------- closed loop
+
+def simulate(model, ctrl, q0, q_goal, T=2.0, delay_ticks=1, substeps=2):
+    """The iiwa by pinocchio ABA (semi-implicit Euler, 1 ms), torques applied delay_ticks
+    control ticks after the state they were computed from; returns t, q (per tick)."""
+    q, qd = q0.copy(), np.zeros(model.nq)
+    queue = [model.gravity(q0)] * delay_ticks
+    h = DT / substeps
+    ts, qs = [0.0], [q.copy()]
+    for k in range(int(T / DT)):
+        queue.append(ctrl.update(q_goal, np.zeros(model.nq), np.zeros(model.nq), q, qd, DT))
+        tau = queue.pop(0)
+        for _ in range(substeps):
+            qd = qd + h * model.aba(q, qd, tau)
+            q = q + h * qd
+        if not np.all(np.abs(q) < 1e3):
+            break                                   # diverged: stop before overflow
+        ts.append((k + 1) * DT)
+        qs.append(q.copy())
+    return np.array(ts), np.array(qs)
+
+
+@pytest.mark.parametrize('law', ['computed_torque', 'inertia_pd'])
+def test_effort_step_response_meets_the_prediction(iiwa, law):
+    p = params('effort', law)
+    goal = READY.copy()
+    goal[3] += 0.2
+    t, q = simulate(iiwa, JointTrackingController(p, iiwa), READY, goal)
+    m = step_metrics(t, q[:, 3], final_value=goal[3], reference=goal[3])
+    pred = predicted_step_metrics(p)[3]
+    assert pred.overshoot_percent == pytest.approx(0.0, abs=1e-6)
+    assert pred.settling_time == pytest.approx(5.834 / 10.0, rel=1e-3)   # critical damping
+    assert m.overshoot_percent < 2.0
+    assert m.settling_time == pytest.approx(pred.settling_time, rel=0.1)
+    others = np.delete(q - READY, 3, axis=1)
+    assert np.abs(others).max() < (2e-3 if law == 'computed_torque' else 2e-2)
+
+
+def test_predicted_overshoot_matches_the_underdamped_closed_form():
+    zeta = 0.3
+    kp, kd = second_order_gains(8.0, zeta)
+    p = params('effort', effort_kp=[kp] * 7, effort_kd=[kd] * 7)
+    m = predicted_step_metrics(p, duration=4.0, dt=1e-3)[0]
+    assert m.overshoot_percent == pytest.approx(
+        100 * np.exp(-np.pi * zeta / np.sqrt(1 - zeta ** 2)), rel=1e-3)
+    pos = predicted_step_metrics(params('position', reference_omega_n=[0.0] * 7))
+    assert pos == [None] * 7
+
+
+def test_pd_gravity_stable_range_from_the_spectral_radius_and_simulation(iiwa):
+    M = iiwa.mass_matrix(READY)
+    rho = pd_loop_spectral_radius
+    # equal gains: damping beyond ~0.47 N m s/rad is unstable with one tick of delay
+    assert rho(M, np.full(7, 10.0), np.full(7, 0.4), DT, 1) < 1.0
+    assert rho(M, np.full(7, 10.0), np.full(7, 0.6), DT, 1) > 1.0
+    # per-joint gains scaled by M_jj: stable to omega_n ~ 26 rad/s at the ready pose
+    for wn, stable in ((20.0, True), (35.0, False)):
+        K, D = diagonal_pd_gains(M, wn)
+        assert (rho(M, K, D, DT, 1) < 1.0) == stable
+    # the inertia-weighted law stays stable at omega_n = 100 with two ticks of delay
+    kp, kd = second_order_gains(100.0)
+    assert rho(M, M * kp, M * kd, DT, 2) < 1.0
+    # the radius agrees with the nonlinear arm: a disturbance decays or grows
+    goal = READY + 0.01
+    for D, grows in ((0.3, False), (0.8, True)):
+        p = params('effort', 'pd_gravity', pd_kp=[10.0] * 7, pd_kd=[D] * 7)
+        t, q = simulate(iiwa, JointTrackingController(p, iiwa), READY, goal, T=0.6)
+        late = np.abs(q[-50:] - goal).max()
+        assert (late > 0.05 or t[-1] < 0.6 - DT / 2) == grows, (D, late)
+
+
+def test_ready_scaled_pd_gains_lose_stability_elsewhere_but_inertia_weighting_does_not(iiwa):
+    M0 = iiwa.mass_matrix(READY)
+    K, D = diagonal_pd_gains(M0, 10.0)
+    kp, kd = second_order_gains(10.0)
+    rng = np.random.default_rng(0)
+    diag, weighted = [], []
+    for _ in range(60):
+        M = iiwa.mass_matrix(iiwa.random_configuration(rng))
+        diag.append(pd_loop_spectral_radius(M, K, D, DT, 1))
+        weighted.append(pd_loop_spectral_radius(M, M * kp, M * kd, DT, 1))
+    assert 0.0 < np.mean(np.array(diag) > 1.0) < 0.4
+    assert max(weighted) < 1.0
+
+
+def test_spectral_radius_of_a_unit_mass_matches_the_closed_form():
+    # no delay, K = 0, D: the velocity decays by exp(-D dt) per tick (ZOH of xdot = -D x)
+    r = pd_loop_spectral_radius(np.eye(1), [0.0], [5.0], 0.01, 0)
+    assert r == pytest.approx(1.0, abs=1e-12)          # the position mode is marginal
+    kp, kd = second_order_gains(4.0, 0.5)
+    r = pd_loop_spectral_radius(np.eye(1), [kp], [kd], 1e-4, 0)
+    assert r == pytest.approx(np.exp(-0.5 * 4.0 * 1e-4), rel=1e-6)   # |pole| = e^{-zeta wn dt}
+
+
+# --------------------------------------------------------------------------- bad inputs
+
+def test_bad_parameters_and_inputs_are_named():
+    with pytest.raises(InputError, match='interface'):
+        params('torque')
+    with pytest.raises(InputError, match='effort_law'):
+        params('effort', 'pid')
+    with pytest.raises(InputError, match='ki has 2 values; expected 7'):
+        params('position', ki=[1.0, 1.0])
+    with pytest.raises(InputError, match='pd_kd must be >= 0'):
+        params('effort', pd_kd=[-1.0] * 7)
+    with pytest.raises(InputError, match='reference_zeta'):
+        params('position', reference_zeta=0.0)
+    with pytest.raises(InputError, match='integrate_below'):
+        params('position', integrate_below=0.0)
+    with pytest.raises(InputError, match='model'):
+        JointTrackingController(params('effort'))
+    c = JointTrackingController(params('position'))
+    z = np.zeros(7)
+    with pytest.raises(DimensionError, match='q_d has shape'):
+        c.update(np.zeros(6), z, z, z, z, DT)
+    with pytest.raises(InputError, match='qd must be finite'):
+        c.update(z, z, z, z, np.full(7, np.nan), DT)
+    with pytest.raises(InputError, match='dt'):
+        c.update(z, z, z, z, z, 0.0)
+    with pytest.raises(InputError, match='omega_n'):
+        ReferenceModel([-1.0])
+    with pytest.raises(DimensionError, match='M has shape'):
+        pd_loop_spectral_radius(np.ones((2, 3)), [1, 1], [1, 1], DT)

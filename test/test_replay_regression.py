@@ -1,0 +1,148 @@
+"""Controller regression by replay: the recorded plant outputs of a sample bag, played into
+the joint controller alone (no plant), must make it publish the commands recorded in the bag.
+
+This is how a user checks a controller change against a recorded run (README, "Bags"):
+
+    robolab run joint_controller --ros-args --params-file PARAMS -p use_sim_time:=true &
+    robolab bag play bags/manipulator --topics /clock /joint_states \\
+        /joint_trajectory_controller/joint_trajectory
+
+Commands carry no stamp; a command answers the joint state just before it, so each command
+is tagged with the stamp of the latest /joint_states message that its listener received
+before it -- in the bag by the recorder's arrival order (the order of the MCAP file), in the
+replay by the probe's (one executor, callbacks in arrival order). Receive *times* would not
+do: a listener busy with 1 kHz of /clock lags the graph clock by up to 0.3 s here. Each
+replayed command is matched with the closest recorded command tagged within ``WINDOW`` s of
+its tag (a few ticks of tagging jitter). The controller is deterministic given the joint
+states it sees; the runs differ only where its depth-1 /joint_states subscription skipped
+different states, which changes one tick length of its reference model by 2 ms: an error
+of the order of jerk * dt^2 = 10 rad/s^3 * (2 ms)^2 = 4e-5 rad. ``TOLERANCE`` is 2.5 times
+that, while the commands move by up to 2e-3 rad per tick during the motion, so a controller
+whose output differs (another gain, interpolation or timing) fails; the second test shows
+one that does.
+"""
+
+import os
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from probe import Probe
+from robolab_ros.launch.graph import config_dir, load_config, params_file_text, \
+    resolve_parameters
+from robolab_ros.launch.manipulator import GRAPH
+from support import reserve_domain_id, ros_env, start, stop, wait_for
+
+BAG = os.path.join(os.path.dirname(__file__), '..', 'bags', 'manipulator')
+COMMANDS = '/forward_position_controller/commands'
+REPLAYED = ['/clock', '/joint_states', '/joint_trajectory_controller/joint_trajectory']
+WINDOW = 0.01          # s of joint-state stamps: +-5 ticks of tagging jitter
+TOLERANCE = 1e-4       # rad, see the module docstring
+
+
+def stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def recorded_commands():
+    """(tag, command) of the bag's commands, in the recorder's arrival order (MCAP file
+    order, decoded by mcap + mcap-ros2-support)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    tag, rows, starts = None, [], []
+    for name in sorted(p for p in os.listdir(BAG) if p.endswith('.mcap')):
+        with open(os.path.join(BAG, name), 'rb') as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            for _, channel, _, msg in reader.iter_decoded_messages(
+                    topics=['/joint_states', COMMANDS, REPLAYED[2]], log_time_order=False):
+                if channel.topic == '/joint_states':
+                    tag = stamp(msg)
+                elif channel.topic == REPLAYED[2]:
+                    starts.append(stamp(msg))
+                elif tag is not None:
+                    rows.append((tag, np.array(msg.data)))
+    t, c = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+    # From just before the recorded trajectory starts: what a trajectory controller does.
+    # (Before it both runs hold a start-up pose reached differently: the recorded
+    # controller started before the bag did, the replayed one on the bag's first state.)
+    keep = t >= min(starts) - 0.1
+    return t[keep], c[keep]
+
+
+def replay(tmp_path, sets=()):
+    """Play the bag's plant outputs into a lone joint_controller; return its commands as
+    (tag, command) arrays."""
+    config = load_config(os.path.join(config_dir(), 'manipulator.yaml'))
+    params = resolve_parameters(GRAPH, config, list(sets))
+    path = tmp_path / 'params.yaml'
+    path.write_text(params_file_text({'joint_controller': params['joint_controller']}, True))
+    d = reserve_domain_id()
+    probe = Probe(d)
+    tag, got = [None], []
+    probe.node.create_subscription(JointState, '/joint_states',
+                                   lambda m: tag.__setitem__(0, stamp(m)), 1000)
+    probe.node.create_subscription(
+        Float64MultiArray, COMMANDS,
+        lambda m: tag[0] is not None and got.append((tag[0], np.array(m.data))), 1000)
+    ctrl = start(['python', '-m', 'robolab_ros.nodes.joint_controller', '--ros-args', '-r',
+                  '__node:=joint_controller', '--params-file', str(path)], ros_env(d))
+    player = None
+    try:
+        assert wait_for(lambda: probe.node.count_subscribers('/joint_states') > 0, 60)
+        player = start(['python', '-m', 'robolab_ros.bag', 'play', BAG, '--topics', *REPLAYED],
+                       ros_env(d))
+        player.wait(180)
+        assert player.returncode == 0, stop(player)[1]
+        wait_for(lambda: False, 0.5)  # the last commands in flight
+    finally:
+        code, out = stop(ctrl)
+        if player is not None:
+            stop(player)
+        probe.close()
+    assert got, out
+    return np.array([g[0] for g in got]), np.array([g[1] for g in got])
+
+
+def compare(t_rec, c_rec, t_new, c_new):
+    """For each replayed command inside the recorded span, the smallest deviation (max over
+    joints) from a recorded command tagged within WINDOW of its tag."""
+    inside = np.nonzero((t_new >= t_rec[0]) & (t_new <= t_rec[-1]))[0]
+    lo = np.searchsorted(t_rec, t_new[inside] - WINDOW)
+    hi = np.searchsorted(t_rec, t_new[inside] + WINDOW, side='right')
+    dev = np.array([np.min(np.max(np.abs(c_rec[a:b] - c_new[k]), axis=1)) if b > a else np.inf
+                    for k, a, b in zip(inside, lo, hi)])
+    moving = np.max(np.abs(np.diff(c_rec, axis=0)), axis=1).max()
+    return dev, moving
+
+
+@pytest.fixture(scope='module')
+def recorded():
+    assert os.path.isdir(BAG), 'bags/manipulator is made by `make sample-bags`'
+    t, c = recorded_commands()
+    assert len(t) > 500 and np.ptp(c, axis=0).max() > 0.1, 'the sample bag holds a motion'
+    return t, c
+
+
+def test_replayed_joint_controller_reproduces_the_recorded_commands(recorded, tmp_path):
+    t_rec, c_rec = recorded
+    t_new, c_new = replay(tmp_path)
+    dev, moving = compare(t_rec, c_rec, t_new, c_new)
+    worst = int(np.argmax(dev))
+    print(f'replay: {len(dev)} commands compared, deviation median {np.median(dev):.2e} rad, '
+          f'max {dev.max():.2e} (#{worst}, tag {t_new[worst]:.3f} s); tolerance '
+          f'{TOLERANCE:.0e} rad; largest recorded step {moving:.2e} rad')
+    assert len(dev) > 0.5 * len(t_rec)
+    assert moving > 10 * TOLERANCE, 'the comparison covers a motion'
+    assert dev.max() < TOLERANCE
+
+
+def test_a_changed_controller_is_caught(recorded, tmp_path):
+    t_rec, c_rec = recorded
+    # A slower reference model (omega_n 10 -> 2 rad/s) lags the recorded commands.
+    t_new, c_new = replay(tmp_path, [('joint_controller', 'reference_omega_n', [2.0] * 7)])
+    dev, _ = compare(t_rec, c_rec, t_new, c_new)
+    print(f'changed controller: deviation max {dev.max():.2e} rad vs tolerance {TOLERANCE:.0e}')
+    assert dev.max() > 10 * TOLERANCE
