@@ -1,0 +1,218 @@
+"""The endpoint-control part of ``make demo``: each endpoint mode reaching its goal.
+
+Every scenario starts ``robolab launch manipulator --duration S --set /**.mode=...`` on a free
+ROS domain (log in ``out/demo_endpoint_<scenario>.log``), with the plant in ``lockstep`` so
+that the numbers measure the control laws and not the machine's load, gives the goal from
+this process and computes the metric from the plant's own topics (``/joint_states`` through
+pinocchio's FK, the wrist force/torque sensor):
+
+- a Cartesian straight line at 0.2 m/s, position- (3.4) and torque-controlled (3.5, full
+  dynamics): RMS position error along the line;
+- 10 N against the table, (3.7) and (3.6): largest force error over the last second;
+- a point 0.5 m beyond reach, (3.4) with DLS: peak joint speed against the limit.
+"""
+
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from robolab_ros.launch.domains import reserve_domain_id
+
+TOOL_DOWN = [0.0, 0.6, 0.0, -1.3, 0.0, 1.2416, 0.0]
+TOOL = [0.0, 0.0, 0.07]
+TABLE = ('manipulator_plant.contact_surface=true',
+         'manipulator_plant.surface_position=[0.616, 0.0, 0.358]',
+         'manipulator_plant.surface_half_extents=[0.2, 0.3, 0.05]',
+         'manipulator_plant.tool_tip_radius=0.015',
+         f'manipulator_plant.tool_offset={TOOL}', f'endpoint_controller.tool_offset={TOOL}',
+         f'manipulator_plant.initial_positions={TOOL_DOWN}',
+         f'endpoint_controller.posture={TOOL_DOWN}', 'endpoint_controller.dynamics=gravity')
+SPEED_LIMIT = 1.5
+
+
+@dataclass
+class EndpointScenario:
+    name: str
+    kind: str              # 'line', 'force' or 'reach'
+    sets: tuple
+    tolerance: float
+    duration: float = 6.0
+
+
+ENDPOINT_SCENARIOS = (
+    EndpointScenario('line 0.2 m/s, (3.4) position', 'line',
+                     ('/**.mode=endpoint_position', '/**.command_interface=position'), 5e-3),
+    EndpointScenario('line 0.2 m/s, (3.5) torque', 'line',
+                     ('/**.mode=endpoint_position', '/**.command_interface=effort'), 2e-3),
+    EndpointScenario('10 N on the table, (3.7) velocity', 'force',
+                     ('/**.mode=endpoint_force', '/**.command_interface=velocity') + TABLE, 0.5),
+    EndpointScenario('10 N on the table, (3.6) torque', 'force',
+                     ('/**.mode=endpoint_force', '/**.command_interface=effort') + TABLE, 0.5),
+    EndpointScenario('0.5 m beyond reach, (3.4) DLS', 'reach',
+                     ('/**.mode=endpoint_position', '/**.command_interface=velocity'),
+                     SPEED_LIMIT * 1.01),
+)
+
+
+def _stamp(m):
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def run_endpoint_scenario(sc, log_dir, command=None):
+    """Run one scenario; ``command`` overrides the launch command (a list, without the
+    ``--domain-id``/``--duration``/``--set`` arguments)."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from robolab_ros.manipulator.model import RobotModel
+    from robolab_ros.nodes.endpoint_controller import trajectory_to_msg
+    from robolab_ros.nodes.runtime import make_executor
+    from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, iiwa_urdf_path
+    from robolab_ros.trajectories.cartesian import CartesianLine
+
+    model = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME, joint_names=IIWA_JOINTS)
+    domain = reserve_domain_id()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    slug = sc.name.replace(',', '').replace(' ', '_').replace('/', '').replace('(', '') \
+        .replace(')', '')
+    log_path = os.path.join(log_dir, f'demo_endpoint_{slug}.log')
+    cmd = list(command or [sys.executable, '-m', 'robolab_ros.cli', 'launch', 'manipulator'])
+    cmd += ['--domain-id', str(domain), '--duration', str(sc.duration),
+            '--set', 'manipulator_plant.lockstep=true']
+    for s in sc.sets:
+        cmd += ['--set', s]
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('demo_endpoint_monitor', context=ctx)
+    states, wrenches, poses = [], [], []
+    walls = []
+    node.create_subscription(JointState, '/joint_states',
+                             lambda m: (states.append(m), walls.append(time.monotonic())), 1000)
+    node.create_subscription(WrenchStamped, '/force_torque_sensor_broadcaster/wrench',
+                             wrenches.append, 1000)
+    node.create_subscription(PoseStamped, '/endpoint_controller/pose',
+                             lambda m: poses.append(_stamp(m)), 1000)
+    traj_pub = node.create_publisher(MultiDOFJointTrajectory, '/endpoint_controller/trajectory',
+                                     10)
+    wref_pub = node.create_publisher(WrenchStamped, '/endpoint_controller/wrench_reference', 10)
+    executor = make_executor(ctx)
+    executor.add_node(node)
+
+    def wrench_ref(fz):
+        msg = WrenchStamped()
+        msg.header.frame_id = 'lbr_iiwa_link_0'
+        msg.wrench.force.z = float(fz)
+        wref_pub.publish(msg)
+
+    goal = {}
+    with open(log_path, 'w') as log:
+        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        stage = 0
+        while proc.poll() is None:
+            executor.spin_once(timeout_sec=0.02)
+            ready = (len(states) > 50 and len(poses) > 50 and
+                     traj_pub.get_subscription_count() > 0 and
+                     wref_pub.get_subscription_count() > 0)
+            if not ready:
+                continue
+            now = _stamp(states[-1])
+            q = np.array(states[-1].position)
+            if stage == 0 and sc.kind == 'line':
+                T0 = model.fk(q)
+                T1 = T0.copy()
+                T1[:3, 3] += [0.0, 0.25, -0.1]
+                line = CartesianLine(T0, T1, profile='trapezoidal', v_max=0.2, a_max=1.0)
+                t = line.sample_times(0.01)
+                traj_pub.publish(trajectory_to_msg(t, *line.sample(t), t_start=now + 0.3))
+                goal.update(line=line, t0=now + 0.3)
+                stage = 1
+            elif stage == 0 and sc.kind == 'force':
+                wrench_ref(-3.0)
+                goal.update(t_approach=now)
+                stage = 1
+            elif stage == 1 and sc.kind == 'force' and now > goal['t_approach'] + 1.5:
+                wrench_ref(-10.0)
+                goal.update(t_step=now)
+                stage = 2
+            elif stage == 0 and sc.kind == 'reach':
+                shoulder = model.joint_positions(q)[1]
+                reach = np.linalg.norm(model.fk(np.zeros(7))[:3, 3] - shoulder)
+                T = model.fk(q)
+                d = (T[:3, 3] - shoulder) / np.linalg.norm(T[:3, 3] - shoulder)
+                T[:3, 3] = shoulder + d * (reach + 0.5)
+                traj_pub.publish(trajectory_to_msg([0.0], [T], t_start=now + 0.2))
+                goal.update(t0=now + 0.2)
+                stage = 1
+        code = proc.wait()
+    node.destroy_node()
+    ctx.try_shutdown()
+
+    base = dict(name=sc.name, code=code, log=log_path, tol=sc.tolerance)
+    if len(states) < 10 or not goal:
+        return dict(base, ok=False, note=f'no run recorded (see {log_path})')
+    t = np.array([_stamp(m) for m in states])
+    q = np.array([m.position for m in states])
+    p = np.array(sorted(poses))
+    rate = (p.size - 1) / (p[-1] - p[0]) if p.size > 2 else float('nan')
+    rtf = (t[-1] - t[0]) / (walls[-1] - walls[0])
+    if sc.kind == 'line':
+        line, t0 = goal['line'], goal['t0']
+        w = (t >= t0) & (t <= t0 + line.duration + 0.3)
+        x = np.array([model.fk(qq)[:3, 3] for qq in q[w]])
+        ref = np.array([line.sample(min(tt - t0, line.duration))[0][:3, 3] for tt in t[w]])
+        value = float(np.sqrt(np.mean(np.sum((x - ref) ** 2, axis=1)))) if w.any() else np.inf
+        metric = 'RMS position error, m'
+    elif sc.kind == 'force':
+        tw = np.array([_stamp(m) for m in wrenches])
+        fz = -np.array([m.wrench.force.z for m in wrenches])     # sensor z points down
+        held = fz[tw >= tw[-1] - 1.0] if 't_step' in goal else np.array([np.inf])
+        value = float(np.max(np.abs(held - 10.0)))
+        metric = 'max |F - 10 N| last 1 s, N'
+    else:
+        qd = np.array([m.velocity for m in states])
+        value = float(np.abs(qd[t >= goal['t0']]).max())
+        metric = 'peak joint speed, rad/s'
+    ok = code == 0 and value < sc.tolerance
+    return dict(base, ok=ok, metric=metric, value=value, rate=rate, rtf=rtf)
+
+
+def print_endpoint_summary(results):
+    if not results:
+        return
+    print()
+    print('endpoint control (plant in lockstep; metrics from /joint_states and the wrist sensor)')
+    print(f'{"scenario":36s} {"metric":28s} {"value":>10s} {"tolerance":>10s} '
+          f'{"control Hz":>11s} {"rtf":>6s} {"launcher":>9s}  result')
+    for r in results:
+        if 'value' not in r:
+            print(f'{r["name"]:36s} {r["note"]}')
+            continue
+        print(f'{r["name"]:36s} {r["metric"]:28s} {r["value"]:10.5f} {r["tol"]:10.5f} '
+              f'{r["rate"]:11.1f} {r["rtf"]:6.2f} {"exit " + str(r["code"]):>9s}  '
+              f'{"PASS" if r["ok"] else "FAIL"}')
+
+
+def main(argv=None):
+    """Run the endpoint scenarios alone (``python -m robolab_ros.launch.demo_endpoint``)."""
+    log_dir = os.path.join(os.getcwd(), 'out')
+    os.makedirs(log_dir, exist_ok=True)
+    results = []
+    for sc in ENDPOINT_SCENARIOS:
+        print(f'running: {sc.name} ({sc.duration} s of sim time) ...', flush=True)
+        results.append(run_endpoint_scenario(sc, log_dir))
+    print_endpoint_summary(results)
+    return 0 if all(r['ok'] for r in results) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
