@@ -116,10 +116,12 @@ def test_bad_commands_are_dropped_and_last_valid_kept():
         assert wait_for(lambda: np.max(np.abs(
             np.array(probe.messages('/joint_states')[-1].position) - target)) < 2e-3, 30)
         probe.clear('/joint_states')
-        bad = [[float('nan')] * 7, [0.0] * 6, [float('inf')] + [0.0] * 6, [1.0] * 8]
-        for i in range(200):
-            pub.publish(Float64MultiArray(data=bad[i % len(bad)]))
-            time.sleep(0.01)
+        # wrong lengths for 1.2 s, then NaN/inf for 1.2 s: the warning is throttled to one
+        # line a second, so each kind gets its line
+        for bad in ([[0.0] * 6, [1.0] * 8], [[float('nan')] * 7, [float('inf')] + [0.0] * 6]):
+            for i in range(120):
+                pub.publish(Float64MultiArray(data=bad[i % 2]))
+                time.sleep(0.01)
         msgs = probe.messages('/joint_states')
         assert len(msgs) > 100, 'the plant keeps running'
         q = np.array([m.position for m in msgs])

@@ -67,11 +67,12 @@ def test_record_closes_the_bag_however_the_run_ends(tmp_path, ending):
     bag = tmp_path / 'run'
     args = ['manipulator', '--domain-id', str(d), '--record', str(bag)]
     if ending == 'duration':
-        args += ['--duration', '4.0']
+        args += ['--duration', '8.0']
     launched = Launched(args, ros_env(d))
     try:
         if ending == 'sigterm':
-            assert launched.wait_line('recording /joint_states', 60), launched.output()
+            assert launched.wait_line('recording /forward_position_controller/commands', 60), \
+                launched.output()
             time.sleep(2.0)
             os.kill(launched.proc.pid, signal.SIGTERM)
         assert launched.proc.wait(60) == 0, launched.output()
