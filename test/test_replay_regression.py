@@ -39,6 +39,7 @@ COMMANDS = '/forward_position_controller/commands'
 REPLAYED = ['/clock', '/joint_states', '/joint_trajectory_controller/joint_trajectory']
 WINDOW = 0.01          # s of joint-state stamps: +-5 ticks of tagging jitter
 TOLERANCE = 1e-3       # rad, see the module docstring
+HANDOVER = 0.3         # s after the trajectory's start before comparing (recorded_commands)
 
 
 def stamp(msg):
@@ -64,10 +65,13 @@ def recorded_commands():
                 elif tag is not None:
                     rows.append((tag, np.array(msg.data)))
     t, c = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
-    # From just before the recorded trajectory starts: what a trajectory controller does.
-    # (Before it both runs hold a start-up pose reached differently: the recorded
-    # controller started before the bag did, the replayed one on the bag's first state.)
-    keep = t >= min(starts) - 0.1
+    # From HANDOVER s after the recorded trajectory's start: tracking it, then the hold at
+    # the goal. Before that, both runs hold a start-up pose reached differently (the recorded
+    # controller started before the bag did, the replayed one on the bag's first state), and
+    # the hand-over itself depends on when the trajectory message reached the controller
+    # relative to the joint states: in a replay that is its bag time, when a recorder busy
+    # with 1 kHz of /clock got round to it, not when the generator sent it.
+    keep = t >= min(starts) + HANDOVER
     return t[keep], c[keep]
 
 

@@ -52,6 +52,7 @@ from robolab_ros.manipulator.inverses import DLSParams
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive)
+from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.nodes.topics import COMMAND_TOPICS, JOINT_STATES
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
@@ -255,7 +256,7 @@ class EndpointControllerNode(Node):
         self.ctrl_hold = EndpointController(self.model, EndpointControlParams(
             **{**params.__dict__, 'mode': 'endpoint_position'}))
         self.commanding = p.mode != 'joint'
-        self.order = None
+        self.reader = JointStateReader(self.joints, self.get_logger())
         self.last_stamp = None
         self.trajectory = None        # TimedTrajectory
         self.pending = None           # a trajectory message that came before the first state
@@ -368,27 +369,10 @@ class EndpointControllerNode(Node):
         return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
 
     def _on_state(self, msg):
-        if self.order is None or len(msg.name) != len(self.order):
-            try:
-                self.order = [list(msg.name).index(j) for j in self.joints]
-            except ValueError:
-                self.get_logger().warn(f'/joint_states names {list(msg.name)} do not hold '
-                                       f'{self.joints}', throttle_duration_sec=1.0)
-                self.order = None
-                return
-        try:
-            q = np.asarray(msg.position, dtype=float)[self.order]
-            qd = np.asarray(msg.velocity, dtype=float)[self.order]
-        except IndexError:
-            self.get_logger().warn(f'/joint_states with {len(msg.position)} positions and '
-                                   f'{len(msg.velocity)} velocities; expected '
-                                   f'{len(msg.name)} each', throttle_duration_sec=1.0)
+        state = self.reader.read(msg)
+        if state is None:
             return
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            self.get_logger().warn(f'/joint_states not finite: {q.tolist()} {qd.tolist()}',
-                                   throttle_duration_sec=1.0)
-            return
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t, q, qd = state
         first = self.last_stamp is None
         if not first and t <= self.last_stamp:
             return

@@ -36,6 +36,7 @@ from robolab_ros.control.joint_control import (EFFORT_LAWS, INTERFACES, JointCon
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive)
+from robolab_ros.nodes.joint_states import JointStateReader, stamp_seconds
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.nodes.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY
 from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
@@ -115,15 +116,11 @@ _PER_JOINT = ('kp', 'ki', 'kd', 'velocity_kp', 'velocity_ki', 'velocity_kd',
               'path_tolerance', 'goal_tolerance', 'max_velocity', 'max_acceleration')
 
 
-def _stamp(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def raw_trajectory(msg):
     """trajectory_msgs/JointTrajectory -> :class:`RawTrajectory` (plain data)."""
-    points = [(_stamp(p.time_from_start), list(p.positions), list(p.velocities),
+    points = [(stamp_seconds(p.time_from_start), list(p.positions), list(p.velocities),
                list(p.accelerations), list(p.effort)) for p in msg.points]
-    return RawTrajectory(tuple(msg.joint_names), _stamp(msg.header.stamp), points)
+    return RawTrajectory(tuple(msg.joint_names), stamp_seconds(msg.header.stamp), points)
 
 
 class JointController(Node):
@@ -155,7 +152,7 @@ class JointController(Node):
                                            p.allow_trajectory_replacement)
         self.last_stamp = None
         self.last_q = None
-        self.order = None  # index map from a JointState's names to self.joints
+        self.reader = JointStateReader(self.joints, self.get_logger())
         self.pub = self.create_publisher(Float64MultiArray,
                                          COMMAND_TOPICS[p.command_interface], 10)
         self.create_subscription(JointState, JOINT_STATES, self._on_state, 1)
@@ -252,28 +249,10 @@ class JointController(Node):
     def _on_state(self, msg):
         if self.p.mode != 'joint':
             return
-        if self.order is None or len(msg.name) != len(self.order):
-            try:
-                self.order = [list(msg.name).index(j) for j in self.joints]
-            except ValueError:
-                self.get_logger().warn(f'/joint_states names {list(msg.name)} do not hold '
-                                       f'{self.joints}', throttle_duration_sec=1.0)
-                self.order = None
-                return
-        try:
-            q = np.asarray(msg.position, dtype=float)[self.order]
-            qd = np.asarray(msg.velocity, dtype=float)[self.order]
-        except IndexError:
-            self.get_logger().warn(f'/joint_states has {len(msg.position)} positions and '
-                                   f'{len(msg.velocity)} velocities; expected '
-                                   f'{len(msg.name)} each', throttle_duration_sec=1.0)
+        state = self.reader.read(msg)
+        if state is None:
             return
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            self.get_logger().warn(f'/joint_states holds non-finite values: position '
-                                   f'{q.tolist()}, velocity {qd.tolist()}',
-                                   throttle_duration_sec=1.0)
-            return
-        t = _stamp(msg.header.stamp)
+        t, q, qd = state
         first = self.last_stamp is None
         dt = None if first else t - self.last_stamp
         if not first and dt <= 0:

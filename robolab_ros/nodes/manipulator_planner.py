@@ -31,6 +31,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from robolab_ros import rotations
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import Param, declare_all, finite_list, non_negative, positive
+from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.nodes.topics import (GOAL_JOINTS, GOAL_POSE, JOINT_STATES, LATCHED,
                                       PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
@@ -66,7 +67,7 @@ class ManipulatorPlanner(Node):
                                           tool_offset=p.tool_offset if any(p.tool_offset)
                                           else None)
         self.q = None
-        self.order = None
+        self.reader = JointStateReader(self.joints, self.get_logger())
         self.pending = None    # a goal message waiting for the first joint state
         self.outgoing = None   # (publisher, msg) waiting for the generator to subscribe
         self.waiting_logged = False
@@ -89,20 +90,9 @@ class ManipulatorPlanner(Node):
             self._decode(deserialize_message(self.latest_state, JointState))
 
     def _decode(self, msg):
-        if self.order is None or len(msg.name) != len(self.order):
-            try:
-                self.order = [list(msg.name).index(j) for j in self.joints]
-            except ValueError:
-                self.get_logger().warn(f'/joint_states names {list(msg.name)} do not hold '
-                                       f'{self.joints}', throttle_duration_sec=1.0)
-                self.order = None
-                return
-        try:
-            q = np.asarray(msg.position, dtype=float)[self.order]
-        except IndexError:
-            return
-        if np.all(np.isfinite(q)):
-            self.q = q
+        state = self.reader.read(msg, velocity=False)
+        if state is not None:
+            self.q = state[1]
 
     def _on_state(self, msg):
         self._decode(msg)

@@ -42,6 +42,7 @@ from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list, one_of,
                                       positive)
+from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.nodes.topics import (ENDPOINT_TRAJECTORY, JOINT_STATES, JOINT_TRAJECTORY,
                                       LATCHED, PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
@@ -81,10 +82,6 @@ PARAMETERS = {
 MAX_ATTEMPTS = 4
 
 
-def _stamp(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def _time_msg(t):
     sec = int(np.floor(t))
     nsec = int(round((t - sec) * 1e9))
@@ -118,7 +115,7 @@ class TrajectoryGeneratorNode(Node):
         self.endpoint_name = p.tip_frame + ('_tool' if any(p.tool_offset) else '')
         self.t = None          # latest joint-state stamp, s
         self.q = None          # latest measured position, rad
-        self.order = None
+        self.reader = JointStateReader(self.joints, self.get_logger())
         self.request = None    # (kind, payload): the latest path, until it is published
         self.lead = p.replan_lead_time
         self.attempts = 0
@@ -194,23 +191,13 @@ class TrajectoryGeneratorNode(Node):
 
     def _decode(self, msg):
         """Joint state -> self.t, self.q; False if it does not fit the joints."""
-        if self.order is None or len(msg.name) != len(self.order):
-            try:
-                self.order = [list(msg.name).index(j) for j in self.joints]
-            except ValueError:
-                self.get_logger().warn(f'/joint_states names {list(msg.name)} do not hold '
-                                       f'{self.joints}', throttle_duration_sec=1.0)
-                self.order = None
-                return False
-        try:
-            q = np.asarray(msg.position, dtype=float)[self.order]
-        except IndexError:
+        state = self.reader.read(msg, velocity=False)
+        if state is None:
             return False
-        if not np.all(np.isfinite(q)):
-            return False
+        t, q, _ = state
         if self.t is None:
-            self.gen.start_state(_stamp(msg.header.stamp), q)   # sets the rest position
-        self.t, self.q = _stamp(msg.header.stamp), q
+            self.gen.start_state(t, q)   # sets the rest position
+        self.t, self.q = t, q
         return True
 
     def _on_state(self, msg):

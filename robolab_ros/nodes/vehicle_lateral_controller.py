@@ -46,6 +46,7 @@ from std_msgs.msg import (Bool, Float64MultiArray, MultiArrayDimension, MultiArr
 
 from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import Param, declare_all, non_negative, one_of, positive
+from robolab_ros.nodes.joint_states import stamp_seconds
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.nodes.topics import (BICYCLE_REFERENCE, LANE_VISIBLE, LATERAL_DIAGNOSTICS,
                                       LATERAL_MODE, LEAD_VEHICLE, ODOM, PLAN)
@@ -101,10 +102,6 @@ PARAMETERS = {
     'search_ahead': Param(1.0, 'projection search window per tick, m (> distance per tick)',
                           positive),
 }
-
-
-def _stamp_s(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class VehicleLateralController(Node):
@@ -165,7 +162,7 @@ class VehicleLateralController(Node):
                                    throttle_duration_sec=1.0)
             return
         psi = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-        self.odom = (_stamp_s(msg.header.stamp), pose.position.x, pose.position.y, psi,
+        self.odom = (stamp_seconds(msg.header.stamp), pose.position.x, pose.position.y, psi,
                      tw.linear.x)
 
     def _on_plan(self, msg):
@@ -195,7 +192,7 @@ class VehicleLateralController(Node):
             self.get_logger().warn(f"dropped /lead_vehicle: frame {msg.header.frame_id!r}; "
                                    f"expected 'base_link'", throttle_duration_sec=1.0)
             return
-        self.lead = (_stamp_s(msg.header.stamp), x, y)
+        self.lead = (stamp_seconds(msg.header.stamp), x, y)
 
     def _on_lane(self, msg):
         if not msg.data:
