@@ -146,15 +146,16 @@ def cpu_share(seconds=5.0):
     proc = subprocess.Popen([sys.executable, '-m', 'robolab_ros.cli', 'launch', 'manipulator',
                              '--domain-id', str(d)], env=_env(d), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    from robolab_ros.launch.manipulator import GRAPH
     pids = {}
     t_end = time.monotonic() + 30
-    while len(pids) < 2 and time.monotonic() < t_end:
+    while len(pids) < len(GRAPH.nodes) and time.monotonic() < t_end:
         line = proc.stdout.readline()
         if line.startswith('started '):
             name, pid = line.split()[1], int(line.split('pid=')[1])
             pids[name] = pid
     threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-    time.sleep(3.0)
+    time.sleep(8.0)  # past every node's start-up (imports, model loading)
     tick = os.sysconf('SC_CLK_TCK')
 
     def cpu(pid):
