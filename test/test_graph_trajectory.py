@@ -44,6 +44,16 @@ GOAL2 = [-0.3, 0.5, 0.2, -1.4, -0.2, 0.6, -0.4]
 GOAL3 = [0.2, 0.7, -0.1, -1.1, 0.1, 0.9, 0.3]
 
 
+
+def distinct(msgs):
+    """Trajectories as sent, without copies: the generator resends each one until it
+    starts; copies carry the same stamp."""
+    out = []
+    for m in msgs:
+        if not out or stamp(m) != stamp(out[-1]):
+            out.append(m)
+    return out
+
 def stamp(msg):
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
@@ -123,7 +133,7 @@ class Graph:
         self.goal_pose.publish(msg)
 
     def trajectories(self):
-        return self.probe.messages('/joint_trajectory_controller/joint_trajectory')
+        return distinct(self.probe.messages('/joint_trajectory_controller/joint_trajectory'))
 
     def close(self):
         self.launched.interrupt()
@@ -261,7 +271,7 @@ def test_goal_pose_reaches_its_goal_along_a_straight_line(position_graph):
     T_goal = T0.copy()
     T_goal[:3, 3] += [-0.08, 0.12, -0.05]
     T_goal[:3, :3] = rotations.rot_z(0.2) @ T0[:3, :3]
-    before = len(g.probe.messages('/endpoint_controller/trajectory'))
+    before = len(g.probe.messages('/endpoint_controller/trajectory'))  # copies included
     g.send_pose(T_goal)
 
     def pose_err():
@@ -270,7 +280,7 @@ def test_goal_pose_reaches_its_goal_along_a_straight_line(position_graph):
                 rotations.matrix_to_axis_angle(T[:3, :3] @ T_goal[:3, :3].T)[1])
     assert wait_for(lambda: pose_err()[0] < 2e-3 and pose_err()[1] < 0.01, 60), \
         (pose_err(), g.out())
-    ep = g.probe.messages('/endpoint_controller/trajectory')[before:]
+    ep = distinct(g.probe.messages('/endpoint_controller/trajectory')[before:])
     assert len(ep) == 1 and ep[0].header.frame_id == 'lbr_iiwa_link_0'
     pts = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y,
                      p.transforms[0].translation.z] for p in ep[0].points])

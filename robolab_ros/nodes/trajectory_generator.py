@@ -80,6 +80,7 @@ PARAMETERS = {
 }
 
 MAX_ATTEMPTS = 4
+RESEND_PERIOD = 0.05  # s of sim time between copies of a trajectory before its start
 
 
 def _time_msg(t):
@@ -116,6 +117,7 @@ class TrajectoryGeneratorNode(Node):
         self.t = None          # latest joint-state stamp, s
         self.q = None          # latest measured position, rad
         self.reader = JointStateReader(self.joints, self.get_logger())
+        self.resend = None     # (t_start, t_sent, JointTrajectory, MultiDOFJointTrajectory)
         self.request = None    # (kind, payload): the latest path, until it is published
         self.lead = p.replan_lead_time
         self.attempts = 0
@@ -179,7 +181,8 @@ class TrajectoryGeneratorNode(Node):
 
     def _on_state_raw(self, data):
         self.latest_state = data
-        if self.t is None or self.request is not None or self.ready is not None:
+        if (self.t is None or self.request is not None or self.ready is not None
+                or self.resend is not None):
             self._on_state(deserialize_message(data, JointState))
 
     def _new_request(self, request):
@@ -203,6 +206,7 @@ class TrajectoryGeneratorNode(Node):
     def _on_state(self, msg):
         if not self._decode(msg):
             return
+        self._resend()
         if self.ready is not None:
             self._hand_over()
         elif self.request is not None:
@@ -267,7 +271,6 @@ class TrajectoryGeneratorNode(Node):
                                       accelerations=[] if qdd is None else qdd[k].tolist())
             pt.time_from_start.sec, pt.time_from_start.nanosec = _time_msg(t[k])
             jt.points.append(pt)
-        self.jtc_pub.publish(jt)
         t, T, tw, twd = plan.endpoint_points(self.model, period)
         md = MultiDOFJointTrajectory()
         md.header.stamp.sec, md.header.stamp.nanosec = sec, nsec
@@ -284,7 +287,25 @@ class TrajectoryGeneratorNode(Node):
                                               accelerations=[_twist(twd[k])])
             pt.time_from_start.sec, pt.time_from_start.nanosec = _time_msg(t[k])
             md.points.append(pt)
+        self.jtc_pub.publish(jt)
         self.ep_pub.publish(md)
+        self.resend = (plan.t_start, self.t, jt, md)
+
+    def _resend(self):
+        """Send the latest trajectories again every RESEND_PERIOD s until shortly before
+        they start. A matched subscription count is no proof that the controllers have
+        matched (a bag recorder counts too; seen in a recorded demo run: both controllers
+        missed the one copy), and a copy that arrives before the stamped start replaces
+        the waiting trajectory with itself."""
+        if self.resend is None:
+            return
+        t_start, t_sent, jt, md = self.resend
+        if self.t >= t_start - RESEND_PERIOD:
+            self.resend = None
+        elif self.t - t_sent >= RESEND_PERIOD:
+            self.jtc_pub.publish(jt)
+            self.ep_pub.publish(md)
+            self.resend = (t_start, self.t, jt, md)
 
 
 def _twist(v):
