@@ -39,7 +39,8 @@ from robolab_ros.nodes.topics import (DIFF_DRIVE_CMD_VEL, GROUND_TRUTH_ODOM, ODO
                                       VEHICLE_JOINT_STATES)
 from robolab_ros.vehicle.wheels import DiffDriveOdometry, diff_drive_inverse
 from sim_nodes.parameters import DIFF_DRIVE_PLANT
-from sim_nodes.vehicle_plant import WheeledPlant, spin_plant, yaw_of
+from sim_nodes.common import spin_plant
+from sim_nodes.vehicle_plant import WheeledPlant, yaw_of
 
 PARAMETERS = DIFF_DRIVE_PLANT
 

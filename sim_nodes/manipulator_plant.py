@@ -64,7 +64,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from robolab_ros.nodes.params import ParameterError, declare_all
-from robolab_ros.nodes.runtime import make_executor, run_node, running
+from robolab_ros.nodes.runtime import run_node, running
+from sim_nodes.common import Bound, spin_plant
 from robolab_ros.nodes.topics import CLOCK, COMMAND_TOPICS, JOINT_STATES
 from robolab_ros.robots import resolve_urdf
 from sim_nodes.parameters import MANIPULATOR_PLANT
@@ -110,7 +111,7 @@ class ManipulatorSim:
                 f"parameter 'initial_positions' has {len(p.initial_positions)} values; "
                 f"expected {n} (one per entry of 'joints')")
         self.client = pybullet.connect(pybullet.DIRECT)
-        pb = self.pb = _Bound(self.client)
+        pb = self.pb = Bound(self.client)
         pb.setGravity(0, 0, -9.81)
         pb.setTimeStep(p.time_step)
         flags = pybullet.URDF_USE_INERTIA_FROM_FILE
@@ -487,30 +488,8 @@ def _with_tool_tip(urdf, tip_link, offset, radius):
     return out
 
 
-class _Bound:
-    """pybullet functions bound to one physics client."""
-
-    def __init__(self, client):
-        self.client = client
-
-    def __getattr__(self, name):
-        fn = getattr(pybullet, name)
-        return lambda *a, **kw: fn(*a, physicsClientId=self.client, **kw)
-
-
-def _spin_plant(node):
-    executor = make_executor(node.context)
-    executor.add_node(node)
-    try:
-        node.loop(executor)
-    except Exception:
-        if running(node.context):
-            raise
-        # a wait interrupted by shutdown (Ctrl-C / SIGTERM) is not an error
-
-
 def main(args=None):
-    return run_node(ManipulatorPlant, args, spin_fn=_spin_plant)
+    return run_node(ManipulatorPlant, args, spin_fn=spin_plant)
 
 
 if __name__ == '__main__':

@@ -49,7 +49,8 @@ from std_msgs.msg import Bool
 
 from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import ParameterError, declare_all
-from robolab_ros.nodes.runtime import make_executor, run_node, running
+from robolab_ros.nodes.runtime import run_node, running
+from sim_nodes.common import Bound, spin_plant
 from robolab_ros.nodes.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD_VEHICLE,
                                       ODOM, PLAN, VEHICLE_JOINT_STATES)
 from robolab_ros.nodes.vehicle_planner import arrays_from_path_msg, plan_qos
@@ -85,7 +86,7 @@ class WheeledPlant(Node):
         super().__init__(name, **node_kwargs)
         self.p = declare_all(self, table)
         self.sim = pybullet.connect(pybullet.DIRECT)
-        pb = self._pb = _Bound(self.sim)
+        pb = self._pb = Bound(self.sim)
         pb.setGravity(0, 0, -9.81)
         pb.setTimeStep(self.p.time_step)
         self.plane = pb.loadURDF(os.path.join(pybullet_data_path(), 'plane.urdf'))
@@ -349,23 +350,6 @@ class VehiclePlant(WheeledPlant):
             msg.header.frame_id = 'base_link'
             msg.point.x, msg.point.y = point_in_body((pos[0], pos[1], yaw), (lx, ly))
             self.lead_pub.publish(msg)
-
-
-class _Bound:
-    """pybullet functions bound to one physics client."""
-
-    def __init__(self, client):
-        self.client = client
-
-    def __getattr__(self, name):
-        fn = getattr(pybullet, name)
-        return lambda *a, **kw: fn(*a, physicsClientId=self.client, **kw)
-
-
-def spin_plant(node):
-    executor = make_executor(node.context)
-    executor.add_node(node)
-    node.loop(executor)
 
 
 def main(args=None):
