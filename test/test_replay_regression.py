@@ -39,7 +39,7 @@ COMMANDS = '/forward_position_controller/commands'
 REPLAYED = ['/clock', '/joint_states', '/joint_trajectory_controller/joint_trajectory']
 WINDOW = 0.01          # s of joint-state stamps: +-5 ticks of tagging jitter
 TOLERANCE = 1e-3       # rad, see the module docstring
-HANDOVER = 0.3         # s after the trajectory's start before comparing (recorded_commands)
+HANDOVER = 0.8         # s after the trajectory's start before comparing (recorded_commands)
 
 
 def stamp(msg):
@@ -70,7 +70,9 @@ def recorded_commands():
     # controller started before the bag did, the replayed one on the bag's first state), and
     # the hand-over itself depends on when the trajectory message reached the controller
     # relative to the joint states: in a replay that is its bag time, when a recorder busy
-    # with 1 kHz of /clock got round to it, not when the generator sent it.
+    # with 1 kHz of /clock got round to it, not when the generator sent it. The reference
+    # model (omega_n 10 rad/s, zeta 1) has forgotten a hand-over offset to 1 % after 0.66 s
+    # (CI saw 3e-3 rad 0.36 s in).
     keep = t >= min(starts) + HANDOVER
     return t[keep], c[keep]
 
