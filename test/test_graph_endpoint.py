@@ -440,12 +440,18 @@ def test_manipulator_graph_joint_mode_pose_only(tmp_path):
     try:
         assert wait_for(lambda: len(probe.messages('/endpoint_controller/pose')) > 200, 90), \
             launched.output()[-3000:]
+        key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
+
+        def matched():
+            js = {key(m): m for m in probe.messages('/joint_states')}
+            return [(m, js[key(m)]) for m in probe.messages('/endpoint_controller/pose')
+                    if key(m) in js]
+        # (the two subscriptions may match the graph at different moments under load)
+        assert wait_for(lambda: len(matched()) > 100, 60), \
+            'the pose is stamped with the joint state it comes from'
         poses = probe.messages('/endpoint_controller/pose')
         assert all(m.header.frame_id == 'lbr_iiwa_link_0' for m in poses)
-        key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
-        js = {key(m): m for m in probe.messages('/joint_states')}
-        pairs = [(m, js[key(m)]) for m in poses if key(m) in js]
-        assert len(pairs) > 100, 'the pose is stamped with the joint state it comes from'
+        pairs = matched()
         mdl = model()
         for m, s in pairs[-50:]:
             np.testing.assert_allclose(

@@ -81,11 +81,11 @@ def test_record_closes_the_bag_however_the_run_ends(tmp_path, ending):
     out = launched.output()
     assert 'recorder stopped with code 0' in out and 'bag closed' in out
     rows = re.findall(r'\[recorder\]\s+(/\S+): received (\d+), written (\d+)', out)
-    assert all(received == written for _, received, written in rows), rows
+    assert rows and all(received == written for _, received, written in rows), rows
     written = {topic: int(n) for topic, _, n in rows}
-    assert written['/joint_states'] > 100
     info = bag_info(str(bag))
     topics = {t.name: t.message_count for t in info.topics}
-    assert topics['/joint_states'] == written['/joint_states']
+    assert topics['/joint_states'] > 100
+    assert all(topics[t] == n for t, n in written.items() if t in topics)
     assert '/clock' in topics and '/forward_position_controller/commands' in topics
     assert_readers_agree(bag)
