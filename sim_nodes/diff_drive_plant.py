@@ -35,8 +35,8 @@ from sensor_msgs.msg import JointState
 
 from robolab_ros.nodes.params import ParameterError
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import (DIFF_DRIVE_CMD_VEL, GROUND_TRUTH_ODOM, ODOM,
-                                      VEHICLE_JOINT_STATES)
+from robolab_ros.ros.topics import (DIFF_DRIVE_CMD_VEL, GROUND_TRUTH_ODOM, ODOM,
+                                    VEHICLE_JOINT_STATES)
 from robolab_ros.vehicle.wheels import DiffDriveOdometry, diff_drive_inverse
 from sim_nodes.parameters import DIFF_DRIVE_PLANT
 from sim_nodes.common import spin_plant

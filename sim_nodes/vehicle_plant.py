@@ -51,8 +51,8 @@ from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import ParameterError, declare_all
 from robolab_ros.nodes.runtime import run_node, running
 from sim_nodes.common import Bound, spin_plant
-from robolab_ros.nodes.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD_VEHICLE,
-                                      ODOM, PLAN, VEHICLE_JOINT_STATES)
+from robolab_ros.ros.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD_VEHICLE,
+                                    ODOM, PLAN, VEHICLE_JOINT_STATES)
 from robolab_ros.nodes.vehicle_planner import arrays_from_path_msg, plan_qos
 from robolab_ros.robots import pybullet_data_path, resolve_urdf
 from robolab_ros.vehicle.bicycle import ackermann_wheel_angles, steer_from_yaw_rate

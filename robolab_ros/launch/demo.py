@@ -55,7 +55,7 @@ def run_scenario(sc, log_dir, record=None):
     from sensor_msgs.msg import JointState
 
     from robolab_ros.nodes.runtime import make_executor
-    from robolab_ros.nodes.topics import JOINT_TRAJECTORY, PLANNER_JOINT_PATH
+    from robolab_ros.ros.topics import JOINT_TRAJECTORY, PLANNER_JOINT_PATH
     from robolab_ros.robots import IIWA_JOINTS
 
     domain = reserve_domain_id()

@@ -25,6 +25,7 @@ import time
 
 from robolab_ros.launch.graph import (LaunchError, config_dir, load_config, node_module,
                                       params_file_text, parse_set, resolve_parameters)
+from robolab_ros.ros.diagnostics import summary_line
 
 STOP_SIGINT_WAIT_S = 2.5
 STOP_SIGTERM_WAIT_S = 1.5
@@ -161,14 +162,14 @@ class Launcher:
     def run(self):
         self.prepare()
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-        clock = _GraphClock(self.use_sim_time, self.env, from_zero=self.args.plant == 'sim') \
-            if self.args.duration else None
+        clock = _GraphMonitor(self.use_sim_time and bool(self.args.duration), self.env,
+                              from_zero=self.args.plant == 'sim')
         failed = False
         code = 0
         try:
             self.start()
             while self._stop_reason is None:
-                time.sleep(0.05) if clock is None else clock.spin(0.05)
+                clock.spin(0.05)
                 for p in self.procs:
                     rc = p.popen.poll()
                     if rc is not None and not p.reported:
@@ -180,13 +181,18 @@ class Launcher:
                             self._stop_reason = 'failure'
                 if all(p.reported for p in self.procs):
                     self._stop_reason = self._stop_reason or 'all exited'
-                if clock is not None and clock.elapsed() >= self.args.duration:
+                if self.args.duration and clock.elapsed() >= self.args.duration:
                     self._stop_reason = self._stop_reason or 'duration'
             self.say(f'stopping ({self._stop_reason})')
+            clock.spin(0.0)
+            # the nodes' last diagnostics, one line each (INTERFACES.md "Diagnostics")
+            for name in [n.name for n in self.nodes]:
+                status = clock.diagnostics.get(name)
+                self.say(f'diagnostics: {summary_line(status)}' if status is not None else
+                         f'diagnostics: {name}: none received')
         finally:
             self.stop_all()
-            if clock is not None:
-                clock.close()
+            clock.close()
             for s, h in old.items():
                 signal.signal(s, h)
         for p in self.procs:
@@ -200,30 +206,40 @@ class Launcher:
         return code
 
 
-class _GraphClock:
-    """Elapsed graph time. Sim time: the /clock value when the simulated plant runs (its
-    clock starts at 0, before the launcher may have heard it), else /clock seconds since
-    the first one heard (e.g. a replayed bag). Wall time when not on sim time."""
+class _GraphMonitor:
+    """The launcher's own node: the nodes' ``/diagnostics`` (the latest status per node) and
+    the elapsed graph time for ``--duration``. Sim time: the /clock value when the simulated
+    plant runs (its clock starts at 0, before the launcher may have heard it), else /clock
+    seconds since the first one heard (e.g. a replayed bag). Wall time when not on sim
+    time."""
 
     def __init__(self, use_sim_time, env, from_zero):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rosgraph_msgs.msg import Clock
+
+        from robolab_ros.nodes.runtime import make_executor
+        from robolab_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS
+        from robolab_ros.ros.topics import CLOCK, DIAGNOSTICS
+
         self.use_sim_time = use_sim_time
         self.t0_wall = time.monotonic()
         self.first = 0.0 if from_zero else None
         self.last = None
-        if not use_sim_time:
-            return
-        import rclpy
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
-        from robolab_ros.nodes.runtime import make_executor
-
+        self.diagnostics = {}
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=int(env['ROS_DOMAIN_ID']))
         self.node = rclpy.create_node('robolab_launcher', context=self.ctx)
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.node.create_subscription(Clock, '/clock', self._on_clock, qos)
+        if use_sim_time:
+            self.node.create_subscription(Clock, CLOCK, self._on_clock, CLOCK_QOS)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics,
+                                      DIAGNOSTICS_QOS)
         self.executor = make_executor(self.ctx)
         self.executor.add_node(self.node)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            self.diagnostics[status.name] = status
 
     def _on_clock(self, msg):
         t = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -232,10 +248,12 @@ class _GraphClock:
         self.last = t
 
     def spin(self, timeout):
-        if self.use_sim_time:
-            self.executor.spin_once(timeout_sec=timeout)
-        else:
-            time.sleep(timeout)
+        """Handle what has arrived, waiting up to ``timeout`` s for the first of it."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self.executor.spin_once(timeout_sec=max(0.0, deadline - time.monotonic()))
+            if time.monotonic() >= deadline:
+                return
 
     def elapsed(self):
         if not self.use_sim_time:
@@ -243,9 +261,8 @@ class _GraphClock:
         return 0.0 if self.last is None else self.last - self.first
 
     def close(self):
-        if self.use_sim_time:
-            self.node.destroy_node()
-            self.ctx.try_shutdown()
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
 
 
 def launch_main(graph, argv=None, prog=None):

@@ -54,7 +54,8 @@ from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite
                                       non_negative, one_of, positive)
 from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import COMMAND_TOPICS, JOINT_STATES
+from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
+from robolab_ros.ros.topics import COMMAND_TOPICS, JOINT_STATES
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
 
 TRAJECTORY_TOPIC = '/endpoint_controller/trajectory'
@@ -142,14 +143,12 @@ PARAMETERS = {
 }
 
 
-def _pose_msg(T, stamp, frame):
-    msg = PoseStamped()
+def _fill_pose(msg, T, stamp):
+    """Write transform ``T`` (4, 4) and ``stamp`` into PoseStamped ``msg`` in place."""
     msg.header.stamp = stamp
-    msg.header.frame_id = frame
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in T[:3, 3])
-    x, y, z, w = rotations.quat_to_xyzw(rotations.quat_from_matrix(T[:3, :3]))
-    o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = float(x), float(y), float(z), float(w)
+    p, o = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = T[:3, 3].tolist()
+    o.w, o.x, o.y, o.z = rotations.quat_from_matrix(T[:3, :3]).tolist()
     return msg
 
 
@@ -266,30 +265,56 @@ class EndpointControllerNode(Node):
         self.stale_hold = None        # reference frozen while the F/T reading is stale
         self.q_last = None
         self.ticks = 0
+        self.diag = NodeDiagnostics(self, report=self._report)
+        self.gaps = InputGaps(self.diag, self.get_logger())
+        self.rate_in = self.diag.rate('joint_states in')
+        self.rate_out = self.diag.rate('commands out')
+        self.tick_timer = self.diag.tick_timer('tick')
+        # messages filled in place every tick
+        self.pose_msg = PoseStamped()
+        self.pose_msg.header.frame_id = p.base_frame
+        self.ref_msg = PoseStamped()
+        self.ref_msg.header.frame_id = p.base_frame
+        self.wrench_msg = WrenchStamped()
+        self.wrench_msg.header.frame_id = p.base_frame
+        self.command = Float64MultiArray()
         self.pose_pub = self.create_publisher(PoseStamped, POSE_TOPIC, 10)
-        self.ref_pub = self.create_publisher(PoseStamped, REFERENCE_TOPIC, 10)
-        self.wrench_pub = self.create_publisher(WrenchStamped, MEASURED_WRENCH_TOPIC, 10)
         self.cmd_pub = None
-        if self.commanding:
-            self.cmd_pub = self.create_publisher(Float64MultiArray,
-                                                 COMMAND_TOPICS[p.command_interface], 10)
         # depth 1: a control tick always uses the newest state (a late tick skips the
         # states it missed instead of queueing delay)
         self.create_subscription(JointState, JOINT_STATES, self._on_state, 1)
-        self.create_subscription(MultiDOFJointTrajectory, TRAJECTORY_TOPIC,
-                                 self._on_trajectory, 10)
-        self.create_subscription(WrenchStamped, WRENCH_REFERENCE_TOPIC, self._on_wrench_ref, 10)
-        self.create_subscription(WrenchStamped, FT_TOPIC, self._on_ft, 1)
+        if self.commanding:
+            # joint mode only measures: no sensor, trajectory or reference inputs (the plant
+            # publishes the wrist wrench only while someone listens)
+            self.ref_pub = self.create_publisher(PoseStamped, REFERENCE_TOPIC, 10)
+            self.wrench_pub = self.create_publisher(WrenchStamped, MEASURED_WRENCH_TOPIC, 10)
+            self.cmd_pub = self.create_publisher(Float64MultiArray,
+                                                 COMMAND_TOPICS[p.command_interface], 10)
+            self.create_subscription(MultiDOFJointTrajectory, TRAJECTORY_TOPIC,
+                                     self._on_trajectory, 10)
+            self.create_subscription(WrenchStamped, WRENCH_REFERENCE_TOPIC,
+                                     self._on_wrench_ref, 10)
+            self.create_subscription(WrenchStamped, FT_TOPIC, self._on_ft, 1)
         law = params.law
         self.get_logger().info(
             f'mode {p.mode}, {p.command_interface} interface'
             + (f', law ({law})' if law else ', measuring only (joint mode)')
             + f', null space {p.null_space_task}, dynamics {p.dynamics}')
 
+    def _report(self):
+        if self.last_stamp is None:
+            return WARN, 'no /joint_states yet', {}
+        if not self.commanding:
+            return OK, 'joint mode: measuring the endpoint pose', {}
+        extra = {}
+        if self.p.mode == 'endpoint_force':
+            extra['force reading'] = 'stale' if self.stale_hold is not None else 'fresh'
+        doing = 'following a trajectory' if self.trajectory is not None else 'holding the pose'
+        level = WARN if self.stale_hold is not None else OK
+        return level, f'{self.p.mode}, {self.p.command_interface} interface, {doing}', extra
+
     # -- inputs ----------------------------------------------------------------------------
     def _on_trajectory(self, msg):
-        if not self.commanding:           # joint mode: the joint controller follows the plan
-            return
         frame = msg.header.frame_id
         if frame not in ('', self.p.base_frame):
             self.get_logger().error(f'rejected {TRAJECTORY_TOPIC}: header.frame_id {frame!r}; '
@@ -369,8 +394,15 @@ class EndpointControllerNode(Node):
         return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
 
     def _on_state(self, msg):
+        t0 = self.tick_timer.start()
+        self.rate_in.count()
+        self._tick(msg)
+        self.tick_timer.stop(t0)
+
+    def _tick(self, msg):
         state = self.reader.read(msg)
         if state is None:
+            self.diag.add('dropped joint states (malformed)')
             return
         t, q, qd = state
         first = self.last_stamp is None
@@ -384,11 +416,11 @@ class EndpointControllerNode(Node):
             if self.pending is not None:
                 self._start(*self.pending)
                 self.pending = None
-        T = self.model.fk(q)
         if not self.commanding:          # joint mode: measure and publish the pose, no more
-            self.pose_pub.publish(_pose_msg(T, msg.header.stamp, self.p.base_frame))
+            self.pose_pub.publish(_fill_pose(self.pose_msg, self.model.fk(q), msg.header.stamp))
             self.ticks += 1
             return
+        T = self.model.fk(q)
         ref = self._reference(t)
         ctrl = self.ctrl
         F_m = self._measured_wrench(q, T, t)
@@ -413,23 +445,25 @@ class EndpointControllerNode(Node):
         if dt is None:
             out_T = T
         else:
+            self.gaps.update(dt)
+            # the law acts on the measured interval between states, not the nominal period
             out = ctrl.update(q, qd, dt, ref, self.wrench_ref, F_m)
             out_T = out.T
-            if out.command is not None and self.cmd_pub is not None:
-                self.cmd_pub.publish(Float64MultiArray(data=out.command.tolist()))
+            if out.command is not None:
+                self.command.data = out.command.tolist()
+                self.cmd_pub.publish(self.command)
+                self.rate_out.count()
                 if out.limited:
                     self.get_logger().info(f'limited this tick: {", ".join(out.limited)} '
                                            f'(DLS lambda {out.damping:.4g}, sigma_min '
                                            f'{out.sigma_min:.4g})', throttle_duration_sec=1.0)
-        self.pose_pub.publish(_pose_msg(out_T, stamp, self.p.base_frame))
-        self.ref_pub.publish(_pose_msg(ref.T, stamp, self.p.base_frame))
+        self.pose_pub.publish(_fill_pose(self.pose_msg, out_T, stamp))
+        self.ref_pub.publish(_fill_pose(self.ref_msg, ref.T, stamp))
         if F_m is not None:
-            wm = WrenchStamped()
+            wm = self.wrench_msg
             wm.header.stamp = stamp
-            wm.header.frame_id = self.p.base_frame
-            wm.wrench.force.x, wm.wrench.force.y, wm.wrench.force.z = (float(v) for v in F_m[:3])
-            wm.wrench.torque.x, wm.wrench.torque.y, wm.wrench.torque.z = \
-                (float(v) for v in F_m[3:])
+            f, m = wm.wrench.force, wm.wrench.torque
+            f.x, f.y, f.z, m.x, m.y, m.z = F_m.tolist()
             self.wrench_pub.publish(wm)
         self.ticks += 1
 

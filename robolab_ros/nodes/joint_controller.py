@@ -38,7 +38,8 @@ from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite
                                       non_negative, one_of, positive)
 from robolab_ros.nodes.joint_states import JointStateReader, stamp_seconds
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY
+from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
+from robolab_ros.ros.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY
 from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
 from robolab_ros.trajectories.execution import (RawTrajectory, Tolerances, TrajectoryExecutor,
                                                 TrajectoryRejected, validate_trajectory)
@@ -153,16 +154,33 @@ class JointController(Node):
         self.last_stamp = None
         self.last_q = None
         self.reader = JointStateReader(self.joints, self.get_logger())
+        self.gains = gains
+        self.diag = NodeDiagnostics(self, report=self._report)
+        self.gaps = InputGaps(self.diag, self.get_logger())
+        self.rate_in = self.diag.rate('joint_states in')
+        self.rate_out = self.diag.rate('commands out')
+        self.tick_timer = self.diag.tick_timer('tick')
+        self.command = Float64MultiArray()
+        if p.mode != 'joint':
+            # idle: no subscription at all, so the plant's 500 Hz costs this node nothing
+            self.get_logger().info(f'mode {p.mode!r}: the endpoint controller commands the '
+                                   'plant; the joint controller stays idle')
+            return
         self.pub = self.create_publisher(Float64MultiArray,
                                          COMMAND_TOPICS[p.command_interface], 10)
         self.create_subscription(JointState, JOINT_STATES, self._on_state, 1)
         self.create_subscription(JointTrajectory, JOINT_TRAJECTORY, self._on_trajectory, 10)
         if p.accept_goal_joints:
             self.create_subscription(JointState, GOAL_JOINTS, self._on_goal, 10)
-        self.gains = gains
-        if p.mode != 'joint':
-            self.get_logger().info(f'mode {p.mode!r}: the endpoint controller commands the '
-                                   'plant; the joint controller stays idle')
+
+    def _report(self):
+        if self.p.mode != 'joint':
+            return OK, f'idle (mode {self.p.mode})', {}
+        if self.last_stamp is None:
+            return WARN, 'no /joint_states yet', {}
+        doing = ('executing a trajectory' if self.traj_exec.active else
+                 'waiting for a trajectory to start' if self.traj_exec.waiting else 'holding')
+        return OK, f'{self.p.command_interface} interface, {doing}', {}
 
     def _log_step_spec(self, q):
         pred = predicted_step_metrics(self.gains, np.diag(self.model.mass_matrix(q)))
@@ -247,10 +265,11 @@ class JointController(Node):
 
     # -- control tick ----------------------------------------------------------------------
     def _on_state(self, msg):
-        if self.p.mode != 'joint':
-            return
+        t0 = self.tick_timer.start()
+        self.rate_in.count()
         state = self.reader.read(msg)
         if state is None:
+            self.diag.add('dropped joint states (malformed)')
             return
         t, q, qd = state
         first = self.last_stamp is None
@@ -266,8 +285,13 @@ class JointController(Node):
         if first:
             self._log_step_spec(q)
             return
-        cmd = self.law.update(sample.q, sample.qd, sample.qdd, q, qd, dt)
-        self.pub.publish(Float64MultiArray(data=cmd.tolist()))
+        self.gaps.update(dt)
+        # the law acts on the measured interval between the states (a late or lost tick
+        # makes dt longer), never on the nominal period
+        self.command.data = self.law.update(sample.q, sample.qd, sample.qdd, q, qd, dt).tolist()
+        self.pub.publish(self.command)
+        self.rate_out.count()
+        self.tick_timer.stop(t0)
 
 
 def main(args=None):

@@ -23,8 +23,8 @@ import sys
 
 import numpy as np
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -33,11 +33,16 @@ from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import Param, declare_all, finite_list, non_negative, positive
 from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import (GOAL_JOINTS, GOAL_POSE, JOINT_STATES, LATCHED,
-                                      PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
+from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
+from robolab_ros.ros.latest import LatestMessage
+from robolab_ros.ros.qos import LATCHED
+from robolab_ros.ros.topics import (GOAL_JOINTS, GOAL_POSE, JOINT_STATES,
+                                    PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
 from robolab_ros.trajectories.planning import (PlanRejected, check_joint_goal, check_pose,
                                                plan_cartesian)
+
+RETRY_PERIOD_S = 0.05    # wall s between retries of a goal that waits
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
@@ -73,37 +78,45 @@ class ManipulatorPlanner(Node):
         self.waiting_logged = False
         self.joint_pub = self.create_publisher(JointTrajectory, PLANNER_JOINT_PATH, LATCHED)
         self.cart_pub = self.create_publisher(PoseArray, PLANNER_CARTESIAN_PATH, LATCHED)
-        # raw: 500 Hz of joint states are only stored; one is decoded when a goal needs it
-        self.latest_state = None
-        self.create_subscription(JointState, JOINT_STATES, self._on_state_raw, 1, raw=True)
+        # the newest joint state is read when a goal needs it: the 500 Hz stream runs no
+        # Python here between goals
+        self.state = LatestMessage(self, JointState, JOINT_STATES)
+        self.retry_timer = None   # runs while a goal waits for a state or for the generator
+        self.diag = NodeDiagnostics(self, report=self._report)
         self.create_subscription(PoseStamped, GOAL_POSE, self._on_goal_pose, 10)
         self.create_subscription(JointState, GOAL_JOINTS, self._on_goal_joints, 10)
 
-    def _on_state_raw(self, data):
-        self.latest_state = data
-        if self.q is None or self.pending is not None or self.outgoing is not None:
-            self._on_state(deserialize_message(data, JointState))
+    def _report(self):
+        if self.pending is not None:
+            return WARN, 'a goal waits for the first /joint_states', {}
+        if self.outgoing is not None:
+            return WARN, 'a path waits for the trajectory generator to subscribe', {}
+        return OK, 'idle' if self.q is None else 'ready', {}
 
     def _refresh(self):
-        """Decode the latest joint state into ``self.q``."""
-        if self.latest_state is not None:
-            self._decode(deserialize_message(self.latest_state, JointState))
+        """Decode the newest joint state into ``self.q``."""
+        msg = self.state.take()
+        if msg is not None:
+            state = self.reader.read(msg, velocity=False)
+            if state is not None:
+                self.q = state[1]
 
-    def _decode(self, msg):
-        state = self.reader.read(msg, velocity=False)
-        if state is not None:
-            self.q = state[1]
+    def _retry_later(self):
+        if self.retry_timer is None:
+            self.retry_timer = self.create_timer(RETRY_PERIOD_S, self._retry,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _on_state(self, msg):
-        self._decode(msg)
-        if self.q is None:
-            return
-        if self.pending is not None:
+    def _retry(self):
+        self._refresh()
+        if self.q is not None and self.pending is not None:
             handler, goal = self.pending
             self.pending = None
             handler(goal)
-        if self.outgoing is not None:
+        if self.q is not None and self.outgoing is not None:
             self._send(*self.outgoing)
+        if self.pending is None and self.outgoing is None:
+            self.destroy_timer(self.retry_timer)
+            self.retry_timer = None
 
     def _send(self, pub, msg):
         if pub.get_subscription_count() == 0:
@@ -112,6 +125,7 @@ class ManipulatorPlanner(Node):
                                        f'{pub.topic_name}')
                 self.waiting_logged = True
             self.outgoing = (pub, msg)
+            self._retry_later()
             return
         pub.publish(msg)
         self.outgoing = None
@@ -120,6 +134,7 @@ class ManipulatorPlanner(Node):
         self._refresh()
         if self.q is None:
             self.pending = (self._on_goal_joints, msg)
+            self._retry_later()
             return
         try:
             names, pos = check_joint_goal(msg.name, msg.position, self.joints,
@@ -138,6 +153,7 @@ class ManipulatorPlanner(Node):
         self._refresh()
         if self.q is None:
             self.pending = (self._on_goal_pose, msg)
+            self._retry_later()
             return
         frame = msg.header.frame_id
         try:

@@ -31,8 +31,8 @@ import sys
 
 import numpy as np
 from geometry_msgs.msg import PoseArray, Transform, Twist
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import (JointTrajectory, JointTrajectoryPoint,
                                  MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint)
@@ -44,8 +44,11 @@ from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite
                                       positive)
 from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import (ENDPOINT_TRAJECTORY, JOINT_STATES, JOINT_TRAJECTORY,
-                                      LATCHED, PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
+from robolab_ros.ros.diagnostics import OK, NodeDiagnostics
+from robolab_ros.ros.latest import LatestMessage
+from robolab_ros.ros.qos import LATCHED
+from robolab_ros.ros.topics import (ENDPOINT_TRAJECTORY, JOINT_STATES, JOINT_TRAJECTORY,
+                                    PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
 from robolab_ros.trajectories.generation import (PROFILES, GeneratorLimits,
                                                  TrajectoryGenerator)
@@ -80,6 +83,7 @@ PARAMETERS = {
 }
 
 MAX_ATTEMPTS = 4
+BUSY_PERIOD_S = 0.005  # wall s between looks at the newest joint state while a path is handled
 RESEND_PERIOD = 0.05  # s of sim time between copies of a trajectory before its start
 
 
@@ -125,9 +129,11 @@ class TrajectoryGeneratorNode(Node):
         self.waiting_logged = False
         self.jtc_pub = self.create_publisher(JointTrajectory, JOINT_TRAJECTORY, 10)
         self.ep_pub = self.create_publisher(MultiDOFJointTrajectory, ENDPOINT_TRAJECTORY, 10)
-        # raw: 500 Hz of joint states are only stored unless a path is being handled
-        self.latest_state = None
-        self.create_subscription(JointState, JOINT_STATES, self._on_state_raw, 1, raw=True)
+        # the newest joint state is read when needed: between paths the 500 Hz stream runs
+        # no Python here; while a path is handled a wall timer polls it (BUSY_PERIOD_S)
+        self.state = LatestMessage(self, JointState, JOINT_STATES)
+        self.busy_timer = None
+        self.diag = NodeDiagnostics(self, report=self._report)
         self.create_subscription(JointTrajectory, PLANNER_JOINT_PATH, self._on_joint_path,
                                  LATCHED)
         self.create_subscription(PoseArray, PLANNER_CARTESIAN_PATH, self._on_cartesian_path,
@@ -179,18 +185,38 @@ class TrajectoryGeneratorNode(Node):
             return
         self._new_request(('poses', poses))
 
-    def _on_state_raw(self, data):
-        self.latest_state = data
-        if (self.t is None or self.request is not None or self.ready is not None
-                or self.resend is not None):
-            self._on_state(deserialize_message(data, JointState))
+    def _report(self):
+        if self.request is not None or self.ready is not None:
+            return OK, 'planning a path', {}
+        if self.resend is not None:
+            return OK, 'sending a trajectory until it starts', {}
+        return OK, 'idle', {}
+
+    # (the first joint state is read with the first path: between paths nothing runs here)
+
+    def _busy(self):
+        return (self.t is None or self.request is not None or self.ready is not None
+                or self.resend is not None)
+
+    def _poll(self):
+        """Busy tick: act on the newest joint state; the timer ends when nothing is left."""
+        msg = self.state.take()
+        if msg is not None:
+            self._on_state(msg)
+        if not self._busy() and self.busy_timer is not None:
+            self.destroy_timer(self.busy_timer)
+            self.busy_timer = None
 
     def _new_request(self, request):
-        if self.latest_state is not None:
-            self._decode(deserialize_message(self.latest_state, JointState))
+        msg = self.state.take()
+        if msg is not None:
+            self._decode(msg)
         self.request, self.ready = request, None
         self.lead, self.attempts = self.p.replan_lead_time, 0
         self._try_plan()
+        if self._busy() and self.busy_timer is None:
+            self.busy_timer = self.create_timer(BUSY_PERIOD_S, self._poll,
+                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _decode(self, msg):
         """Joint state -> self.t, self.q; False if it does not fit the joints."""

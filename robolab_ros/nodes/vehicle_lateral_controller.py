@@ -48,8 +48,8 @@ from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import Param, declare_all, non_negative, one_of, positive
 from robolab_ros.nodes.joint_states import stamp_seconds
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import (BICYCLE_REFERENCE, LANE_VISIBLE, LATERAL_DIAGNOSTICS,
-                                      LATERAL_MODE, LEAD_VEHICLE, ODOM, PLAN)
+from robolab_ros.ros.topics import (BICYCLE_REFERENCE, LANE_VISIBLE, LATERAL_DIAGNOSTICS,
+                                    LATERAL_MODE, LEAD_VEHICLE, ODOM, PLAN)
 from robolab_ros.nodes.vehicle_planner import arrays_from_path_msg, plan_qos
 from robolab_ros.vehicle.bicycle import RACECAR, yaw_rate_from_steer
 from robolab_ros.vehicle.lateral import (AutoSwitchController, PathController,

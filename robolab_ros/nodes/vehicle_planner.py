@@ -30,7 +30,7 @@ from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import (Param, declare_all, finite_list, non_negative, one_of,
                                       positive)
 from robolab_ros.nodes.runtime import run_node
-from robolab_ros.nodes.topics import PLAN, ROUTE
+from robolab_ros.ros.topics import PLAN, ROUTE
 from robolab_ros.vehicle.planning import (SCENARIOS, max_curvature_for, scenario_path,
                                           spline_path, validate_route)
 

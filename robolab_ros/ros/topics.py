@@ -1,16 +1,7 @@
 """Default topic names of the interface contract (shared/INTERFACES.md), in one place."""
 
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-# The planner -> generator paths (our own topics) are sent once per goal, and "has a
-# subscriber" is no proof that the generator listens (a bag recorder counts too), so they
-# are latched: reliable, transient local, depth 1 -- a generator that matches late still
-# gets the latest path. (The trajectory topics stay volatile, as INTERFACES.md has them: a
-# transient-local subscriber would be incompatible with a volatile publisher.)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
 CLOCK = '/clock'
+DIAGNOSTICS = '/diagnostics'
 JOINT_STATES = '/joint_states'
 GOAL_JOINTS = '/goal_joints'
 GOAL_POSE = '/goal_pose'
@@ -21,6 +12,16 @@ COMMAND_TOPICS = {
     'velocity': '/forward_velocity_controller/commands',
     'effort': '/forward_effort_controller/commands',
 }
+
+# wrist force/torque sensor (plant -> endpoint controller); a push on the endpoint (sim only)
+FORCE_TORQUE = '/force_torque_sensor_broadcaster/wrench'
+EXTERNAL_WRENCH = '/external_wrench'
+
+# endpoint controller
+ENDPOINT_POSE = '/endpoint_controller/pose'
+ENDPOINT_REFERENCE = '/endpoint_controller/reference'
+ENDPOINT_WRENCH = '/endpoint_controller/wrench'
+WRENCH_REFERENCE = '/endpoint_controller/wrench_reference'
 
 # vehicle graph (INTERFACES.md "Vehicle")
 ODOM = '/odom'
@@ -35,7 +36,7 @@ LANE_VISIBLE = '/lane_visible'
 LATERAL_DIAGNOSTICS = '/vehicle_lateral_controller/diagnostics'
 LATERAL_MODE = '/vehicle_lateral_controller/mode'
 
-# trajectories (issue 5): generator -> controllers, planner -> generator (README)
+# trajectories: generator -> controllers, planner -> generator (README)
 JOINT_TRAJECTORY = '/joint_trajectory_controller/joint_trajectory'
 ENDPOINT_TRAJECTORY = '/endpoint_controller/trajectory'
 PLANNER_JOINT_PATH = '/manipulator_planner/joint_path'
