@@ -51,28 +51,30 @@ The physics is :class:`ManipulatorSim` (no ROS): the node only converts messages
 same plant runs in-process for benchmarks and tuning.
 """
 
+import random
 import sys
+from array import array
 import time
 
 import numpy as np
 import pybullet
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from robolab_ros.nodes.params import ParameterError, declare_all
 from robolab_ros.nodes.runtime import run_node, running
-from sim_nodes.common import Bound, spin_plant
-from robolab_ros.nodes.topics import CLOCK, COMMAND_TOPICS, JOINT_STATES
 from robolab_ros.robots import resolve_urdf
+from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
+from robolab_ros.ros.qos import CLOCK_QOS
+from robolab_ros.ros.topics import (CLOCK, COMMAND_TOPICS, EXTERNAL_WRENCH, FORCE_TORQUE,
+                                    JOINT_STATES)
+from sim_nodes.common import Bound, spin_plant
 from sim_nodes.parameters import MANIPULATOR_PLANT
 
 PARAMETERS = MANIPULATOR_PLANT
-FT_TOPIC = '/force_torque_sensor_broadcaster/wrench'
-EXTERNAL_WRENCH_TOPIC = '/external_wrench'
 WORLD_FRAMES = ('', 'world')
 
 
@@ -152,6 +154,12 @@ class ManipulatorSim:
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.VELOCITY_CONTROL,
                                          forces=[0.0] * n)
         self.applied = np.zeros(n)
+        self._torques = [0.0] * n
+        self._zeros = [0.0] * n
+        self._position_gains = [p.position_gain] * n
+        self._velocity_gains = [p.velocity_gain] * n
+        self._forces = self.effort_limit.tolist()
+        self._motors_dirty = True
         self.surface = self._build_surface() if p.contact_surface else None
 
     @staticmethod
@@ -181,10 +189,14 @@ class ManipulatorSim:
 
     # -- state -----------------------------------------------------------------------------
     def read_state(self):
+        """(q, qd, tau) now, as arrays: positions (rad), velocities (rad/s), motor torques."""
+        q, v, tau = self.read_state_lists()
+        return np.array(q), np.array(v), np.array(tau)
+
+    def read_state_lists(self):
+        """:meth:`read_state` as three plain lists (cheaper when they go into a message)."""
         states = self.pb.getJointStates(self.robot, self.idx)
-        q = np.array([s[0] for s in states])
-        v = np.array([s[1] for s in states])
-        return q, v, np.array([s[3] for s in states])
+        return [s[0] for s in states], [s[1] for s in states], [s[3] for s in states]
 
     def link_pose(self, link):
         """(position (3,), rotation (3, 3)) of a link's URDF frame in the world."""
@@ -208,6 +220,10 @@ class ManipulatorSim:
         self.command = data
         self.last_valid_step = self.step_count
         self.holding = False
+        self._motors_dirty = True
+        if self.interface == 'effort':
+            self.applied = np.clip(data, -self.effort_limit, self.effort_limit)
+            self._torques = self.applied.tolist()
         return None
 
     def set_external_wrench(self, force, torque):
@@ -232,50 +248,53 @@ class ManipulatorSim:
         return f, m
 
     # -- motors ----------------------------------------------------------------------------
-    def _apply(self, q, v):
-        pb, n, p = self.pb, len(self.joints), self.p
+    def _apply(self):
+        """Set the motors for the coming step. Position and velocity targets persist in
+        PyBullet, so they are sent only when they change; torques are sent every step."""
+        pb, p = self.pb, self.p
         stale = (self.last_valid_step is None or
                  (self.step_count - self.last_valid_step) * p.time_step > p.command_timeout)
         if stale and not self.holding:
             self.holding = True
-            self.hold_q = q.copy()
+            self.hold_q = self.read_state()[0]
+            self._motors_dirty = True
             self.warn(f'no valid command for {p.command_timeout} s: holding position')
-        gains = dict(positionGains=[p.position_gain] * n,
-                     velocityGains=[p.velocity_gain] * n,
-                     forces=self.effort_limit.tolist())
         if self.interface == 'effort':
             if self.holding:
                 # Gravity-compensated PD hold, weighted by the mass matrix so that the
                 # light wrist joints stay stable at a 1 ms step.
+                q, v, _ = self.read_state()
                 qs = q.tolist()
-                g = np.array(pb.calculateInverseDynamics(self.robot, qs, [0.0] * n, [0.0] * n))
+                g = np.array(pb.calculateInverseDynamics(self.robot, qs, self._zeros,
+                                                         self._zeros))
                 m = np.array(pb.calculateMassMatrix(self.robot, qs))
                 tau = g + m @ (p.hold_kp * (self.hold_q - q) - p.hold_kd * v)
-            else:
-                tau = self.command
-            tau = np.clip(tau, -self.effort_limit, self.effort_limit)
+                self.applied = np.clip(tau, -self.effort_limit, self.effort_limit)
+                self._torques = self.applied.tolist()
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.TORQUE_CONTROL,
-                                         forces=tau.tolist())
-            self.applied = tau
-        elif self.holding:
+                                         forces=self._torques)
+            return
+        if not self._motors_dirty:
+            return
+        self._motors_dirty = False
+        if self.holding or self.interface == 'position':
+            target = self.hold_q if self.holding else self.command
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.POSITION_CONTROL,
-                                         targetPositions=self.hold_q.tolist(),
-                                         targetVelocities=[0.0] * n, **gains)
-        elif self.interface == 'position':
-            pb.setJointMotorControlArray(self.robot, self.idx, pybullet.POSITION_CONTROL,
-                                         targetPositions=self.command.tolist(),
-                                         targetVelocities=[0.0] * n, **gains)
+                                         targetPositions=target.tolist(),
+                                         targetVelocities=self._zeros,
+                                         positionGains=self._position_gains,
+                                         velocityGains=self._velocity_gains,
+                                         forces=self._forces)
         else:
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.VELOCITY_CONTROL,
                                          targetVelocities=self.command.tolist(),
-                                         velocityGains=gains['velocityGains'],
-                                         forces=gains['forces'])
+                                         velocityGains=self._velocity_gains,
+                                         forces=self._forces)
 
     # -- the step --------------------------------------------------------------------------
     def step(self):
         """One physics step: motors, push, step, then the sensor reading of that step."""
-        q, v, _ = self.read_state()
-        self._apply(q, v)
+        self._apply()
         push = self._active_push()
         if push is not None:
             f, m = push
@@ -287,7 +306,8 @@ class ManipulatorSim:
                                             pybullet.WORLD_FRAME)
         self.pb.stepSimulation()
         self.step_count += 1
-        self._ft_sum += self.sensor_wrench(push)
+        if self.surface is not None or push is not None:
+            self._ft_sum += self.sensor_wrench(push)
         self._ft_count += 1
 
     def sensor_wrench(self, push=None):
@@ -317,7 +337,7 @@ class ManipulatorSim:
     def take_sensor_mean(self):
         """Mean sensor wrench over the steps since the last call (sensor frame)."""
         w = self._ft_sum / max(self._ft_count, 1)
-        self._ft_sum = np.zeros(6)
+        self._ft_sum[:] = 0.0
         self._ft_count = 0
         return w
 
@@ -334,7 +354,15 @@ class ManipulatorSim:
 
 
 class ManipulatorPlant(Node):
-    """PyBullet manipulator behind the forward command controller topics."""
+    """PyBullet manipulator behind the forward command controller topics.
+
+    The stepping loop polls the command subscription itself before every physics step (no
+    executor wake-up per message); everything else (pushes, parameter services) is spun at
+    20 Hz of wall time. The wrist wrench is published only while someone subscribes to it
+    (every message costs the publisher ~50-100 us of CPU here, subscribed or not).
+    """
+
+    SPIN_PERIOD_S = 0.05
 
     def __init__(self, **node_kwargs):
         super().__init__('manipulator_plant', **node_kwargs)
@@ -342,37 +370,66 @@ class ManipulatorPlant(Node):
         self.sim = ManipulatorSim(self.p, warn=self.get_logger().warn)
         self.interface = self.p.command_interface
         self.joints = self.sim.joints
-        self.publish_every = max(1, int(round(1.0 / (self.p.publish_rate * self.p.time_step))))
-        self.answered = False        # lockstep: a command came since the last /joint_states
+        self.publish_every = _steps_per(self.p.publish_rate, self.p.time_step, 'publish_rate')
+        self.clock_every = _steps_per(self.p.clock_rate, self.p.time_step, 'clock_rate')
+        self.step_ns = int(round(self.p.time_step * 1e9))
+        self.answered = False        # a command came since the last /joint_states
         self.engaged = False         # lockstep: a controller is answering
+        self.answers = AnswerStats()
+        self.rng = random.Random(self.p.drop_seed)
 
-        self.clock_pub = self.create_publisher(
-            Clock, CLOCK, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.clock_pub = self.create_publisher(Clock, CLOCK, CLOCK_QOS)
         self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
-        self.ft_pub = self.create_publisher(WrenchStamped, FT_TOPIC, 10)
-        self.create_subscription(Float64MultiArray, COMMAND_TOPICS[self.interface],
-                                 self._on_command, 10)
-        self.create_subscription(WrenchStamped, EXTERNAL_WRENCH_TOPIC, self._on_push, 10)
+        self.ft_pub = self.create_publisher(WrenchStamped, FORCE_TORQUE, 10)
+        self.cmd_sub = self.create_subscription(
+            Float64MultiArray, COMMAND_TOPICS[self.interface], self._on_command, 10)
+        self.create_subscription(WrenchStamped, EXTERNAL_WRENCH, self._on_push, 10)
+        self.diag = NodeDiagnostics(self, report=self._report, timer=False)
+        self.rate_states = self.diag.rate('joint_states out')
+        self.rate_commands = self.diag.rate('commands in')
+        self.step_timer = self.diag.tick_timer('step')
+        # messages are filled in place (names and frame are set once)
+        self.clock_msg = Clock()
+        self.js_msg = JointState(name=list(self.joints))
+        self.ft_msg = WrenchStamped()
+        self.ft_msg.header.frame_id = self.sim.sensor_frame
         surface = 'no contact surface'
         if self.sim.surface is not None:
             surface = (f'contact surface at {list(self.p.surface_position)} (half extents '
                        f'{list(self.p.surface_half_extents)}, {self.p.surface_stiffness} N/m)')
+        modes = ', lockstep' if self.p.lockstep else ''
+        if self.p.drop_joint_states:
+            modes += f', dropping {self.p.drop_joint_states:.0%} of /joint_states at random'
         self.get_logger().info(
             f'{len(self.joints)} joints, {self.interface} interface, step {self.p.time_step} s, '
-            f'/joint_states every {self.publish_every} steps, rtf {self.p.real_time_factor}'
-            f'{", lockstep" if self.p.lockstep else ""}, '
-            f'{surface}')
+            f'/joint_states every {self.publish_every} steps, /clock every {self.clock_every}, '
+            f'rtf {self.p.real_time_factor}{modes}, {surface}')
 
     @property
     def step_count(self):
         return self.sim.step_count
 
     # -- inputs ----------------------------------------------------------------------------
-    def _on_command(self, msg):
+    def _on_command(self, msg, source_ns=None):
         self.answered = self.engaged = True
         reason = self.sim.set_command(msg.data)
         if reason is not None:
+            self.diag.add('dropped commands (malformed)')
             self.get_logger().warn(f'dropped command: {reason}', throttle_duration_sec=1.0)
+            return
+        self.rate_commands.count()
+        self.answers.answer(self.sim.step_count, source_ns)
+
+    def _poll_commands(self):
+        """Take every command waiting in the subscription's queue (the newest one wins)."""
+        sub = self.cmd_sub
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            msg, info = taken
+            self._on_command(msg, info.get('source_timestamp'))
 
     def _on_push(self, msg):
         frame = msg.header.frame_id
@@ -389,69 +446,166 @@ class ManipulatorPlant(Node):
 
     # -- loop ------------------------------------------------------------------------------
     def stamp(self):
-        ns = self.sim.step_count * int(round(self.p.time_step * 1e9))
-        return divmod(ns, 1_000_000_000)
+        return divmod(self.sim.step_count * self.step_ns, 1_000_000_000)
+
+    def publish_clock(self):
+        c = self.clock_msg.clock
+        c.sec, c.nanosec = self.stamp()
+        self.clock_pub.publish(self.clock_msg)
 
     def step(self):
-        """One physics step; publish /clock (and /joint_states with the wrench)."""
+        """One physics step; publish /clock (and /joint_states with the wrench) when due."""
+        t0 = self.step_timer.start()
         self.sim.step()
-        sec, nsec = self.stamp()
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = sec, nsec
-        self.clock_pub.publish(clock)
-        if self.sim.step_count % self.publish_every == 0:
-            q, v, measured_effort = self.sim.read_state()
-            msg = JointState()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-            msg.name = self.joints
-            msg.position = q.tolist()
-            msg.velocity = v.tolist()
-            effort = self.sim.applied if self.interface == 'effort' else measured_effort
-            msg.effort = np.asarray(effort, dtype=float).tolist()
-            self.answered = False
-            self.js_pub.publish(msg)
+        k = self.sim.step_count
+        if k % self.clock_every == 0:
+            self.publish_clock()
+        if k % self.publish_every == 0:
             w = self.sim.take_sensor_mean()
-            ft = WrenchStamped()
+            if not (self.p.drop_joint_states and self.rng.random() < self.p.drop_joint_states):
+                self.publish_state()
+            if self.ft_pub.get_subscription_count() == 0:
+                return self.step_timer.stop(t0)
+            sec, nsec = self.stamp()
+            ft = self.ft_msg
             ft.header.stamp.sec, ft.header.stamp.nanosec = sec, nsec
-            ft.header.frame_id = self.sim.sensor_frame
-            ft.wrench.force.x, ft.wrench.force.y, ft.wrench.force.z = (float(x) for x in w[:3])
-            ft.wrench.torque.x, ft.wrench.torque.y, ft.wrench.torque.z = \
-                (float(x) for x in w[3:])
+            f, m = ft.wrench.force, ft.wrench.torque
+            f.x, f.y, f.z, m.x, m.y, m.z = w.tolist()
             self.ft_pub.publish(ft)
+        self.step_timer.stop(t0)
+
+    def publish_state(self):
+        q, v, measured_effort = self.sim.read_state_lists()
+        msg = self.js_msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = self.stamp()
+        # array('d') fields: the message setters skip their per-element checks
+        msg.position = array('d', q)
+        msg.velocity = array('d', v)
+        msg.effort = array('d', self.sim.applied if self.interface == 'effort' else
+                           measured_effort)
+        self.answered = False
+        self.answers.state(self.sim.step_count, time.time_ns())
+        self.js_pub.publish(msg)
+        self.rate_states.count()
 
     def loop(self, executor, keep_going=lambda: True):
-        """Step until shutdown (or ``keep_going()`` is false), paced by ``real_time_factor``;
-        callbacks run between steps."""
+        """Step until shutdown (or ``keep_going()`` is false), paced by ``real_time_factor``.
+
+        Each publish period is one burst of physics steps that ends with ``/joint_states`` at
+        sim time ``t_k``; the loop then sleeps until wall time ``t_k`` and starts the next
+        burst with the newest command. So sim time runs at most one period ahead of wall
+        time, never behind it waiting for a controller, and a command that arrives within one
+        period of the state it answers acts from that state's time on (as it would in a
+        ros2_control cycle: read, update, write), a later one a period later.
+        """
         rtf = self.p.real_time_factor
         wall_per_step = self.p.time_step / rtf if rtf > 0 else 0.0
         t0 = time.monotonic()
+        next_spin = t0
+        self.publish_clock()
         while running(self.context) and keep_going():
-            # spin_once(0) costs ~0.1 ms even when idle: poll once per /joint_states period
-            # (the controllers answer each joint state); pacing waits below also spin.
-            if self.sim.step_count % self.publish_every == 0:
+            now = time.monotonic()
+            if now >= next_spin:
                 executor.spin_once(timeout_sec=0.0)
+                self.diag.maybe_publish(now)
+                next_spin = now + self.SPIN_PERIOD_S
+            if self.sim.step_count % self.publish_every == 0:
+                self._poll_commands()     # once per burst: a command answers a state
             self.step()
             if self.p.lockstep and self.engaged and self.sim.step_count % self.publish_every == 0:
                 self._wait_for_answer(executor)
-            if wall_per_step:
-                deadline = t0 + self.sim.step_count * wall_per_step
-                while (ahead := deadline - time.monotonic()) > 0:
-                    executor.spin_once(timeout_sec=ahead)
+                t0 = time.monotonic() - self.sim.step_count * wall_per_step
+            if wall_per_step and self.sim.step_count % self.publish_every == 0:
+                # the steps of one publish period run as a burst, then the loop sleeps until
+                # the wall time of the state it just published: the controllers have one
+                # period to answer it before the next burst uses the newest command
+                ahead = t0 + self.sim.step_count * wall_per_step - time.monotonic()
+                if ahead > 0:
+                    time.sleep(ahead)
+                elif ahead < -self.publish_every * wall_per_step:
+                    self.diag.add('late periods')
 
     def _wait_for_answer(self, executor):
         deadline = time.monotonic() + self.p.lockstep_timeout
         while (not self.answered and running(self.context)
                and (left := deadline - time.monotonic()) > 0):
-            executor.spin_once(timeout_sec=left)
+            self._poll_commands()
+            if not self.answered:
+                executor.spin_once(timeout_sec=min(left, 0.001))
         if not self.answered and running(self.context):
             self.engaged = False
             self.get_logger().warn(f'lockstep: no command within {self.p.lockstep_timeout} s '
                                    f'of wall time; running free until the next one',
                                    throttle_duration_sec=5.0)
 
+    def _report(self):
+        a = self.answers.take()
+        extra = {'answered fraction': a['fraction'], 'answered': a['answered'],
+                 'joint states': a['states'], 'sim time (s)': self.sim.step_count *
+                 self.p.time_step, 'holding': self.sim.holding}
+        if a['latency'] is not None:
+            extra['answer latency p50 (us)'], extra['answer latency p99 (us)'] = a['latency']
+        if a['states'] == 0 or a['answered'] == 0:
+            return OK, 'no controller answering' if not self.sim.holding else \
+                'holding position (no valid command)', extra
+        level = OK if a['fraction'] >= 0.995 else WARN
+        return level, (f"{a['fraction']:.1%} of {a['states']} joint states answered before "
+                       f"the next"), extra
+
     def destroy_node(self):
         self.sim.close()
         super().destroy_node()
+
+
+class AnswerStats:
+    """How the controllers keep up: of the published joint states, the fraction that got a
+    fresh command before the next one, and the wall-clock latency from a state's
+    publication to the command that answers it (the command's DDS source timestamp)."""
+
+    def __init__(self):
+        self.pending = False
+        self.state_ns = 0
+        self.states = self.answered = 0
+        self.total_states = self.total_answered = 0
+        self.latencies = []
+
+    def state(self, step, wall_ns):
+        if self.pending:
+            self.states += 1          # the previous state went unanswered
+        self.pending = True
+        self.state_ns = wall_ns
+
+    def answer(self, step, source_ns):
+        if not self.pending:
+            return                    # a second command for the same state
+        self.pending = False
+        self.states += 1
+        self.answered += 1
+        if source_ns:
+            self.latencies.append(source_ns - self.state_ns)
+
+    def take(self):
+        """The figures since the last call (and the running totals)."""
+        self.total_states += self.states
+        self.total_answered += self.answered
+        lat = None
+        if self.latencies:
+            p50, p99 = np.percentile(self.latencies, (50, 99)) / 1e3
+            lat = (float(p50), float(p99))
+        out = dict(states=self.states, answered=self.answered,
+                   fraction=self.answered / self.states if self.states else 0.0, latency=lat)
+        self.states = self.answered = 0
+        self.latencies = []
+        return out
+
+
+def _steps_per(rate, time_step, name):
+    """Physics steps per message at ``rate`` Hz of sim time (at least one)."""
+    every = int(round(1.0 / (rate * time_step)))
+    if every < 1:
+        raise ParameterError(f"parameter {name!r} = {rate} Hz is faster than the physics step "
+                             f"({1.0 / time_step:g} Hz); allowed: up to {1.0 / time_step:g}")
+    return every
 
 
 def _with_tool_tip(urdf, tip_link, offset, radius):

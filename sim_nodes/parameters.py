@@ -5,6 +5,10 @@ banner and takes time)."""
 from robolab_ros.nodes.params import Param, finite_list, non_negative, one_of, positive
 from robolab_ros.robots import IIWA_JOINTS
 
+
+def _fraction(v):
+    return None if isinstance(v, float) and 0.0 <= v < 1.0 else 'a number in [0, 1)'
+
 MANIPULATOR_PLANT = {
     'robot_description': Param('iiwa', "URDF to load: 'iiwa', 'planar_2dof' or a file path"),
     'joints': Param(list(IIWA_JOINTS), 'joint names; order of /joint_states and commands'),
@@ -12,6 +16,8 @@ MANIPULATOR_PLANT = {
                                'start configuration, rad (a bent ready pose)', finite_list()),
     'time_step': Param(0.001, 'physics step, s of sim time', positive),
     'publish_rate': Param(500.0, '/joint_states rate, Hz of sim time', positive),
+    'clock_rate': Param(100.0, '/clock rate, Hz of sim time (every /clock wakes every sim-time '
+                        'node: 1 kHz costs each ~14 % of a core, 100 Hz ~1 %)', positive),
     'real_time_factor': Param(1.0, 'sim seconds per wall second; 0 = as fast as possible',
                               non_negative),
     'command_interface': Param('position', 'which command topic the plant obeys',
@@ -24,6 +30,9 @@ MANIPULATOR_PLANT = {
                       'the plant runs on its own clock like a real robot'),
     'lockstep_timeout': Param(1.0, 'lockstep: wall seconds to wait for an answer; after a '
                               'miss the plant runs free until the next command', positive),
+    'drop_joint_states': Param(0.0, 'test mode: fraction of /joint_states left unpublished, '
+                               'at random (lost ticks); 0 = none', _fraction),
+    'drop_seed': Param(0, 'seed of the random choice of dropped /joint_states'),
     'position_gain': Param(0.3, "PyBullet motor positionGain (position/velocity/hold modes)",
                            positive),
     'velocity_gain': Param(1.0, 'PyBullet motor velocityGain', positive),
