@@ -19,6 +19,10 @@ manipulator_plant:
     publish_rate: 500.0
     real_time_factor: 1.0
     command_timeout: 0.5
+    clock_rate: 100.0        # Hz of sim time; nodes take their time from message stamps
+    # SCHED_FIFO (ros2_control's thread_priority): the plant and the controllers preempt
+    # other work when a message wakes them; 0 = normal scheduling (README "Real time")
+    thread_priority: 50
 
 # goals -> checked paths (README "Manipulator planner and trajectory generator")
 manipulator_planner:
@@ -49,6 +53,7 @@ trajectory_generator:
 # executes /joint_trajectory_controller/joint_trajectory like joint_trajectory_controller
 joint_controller:
   ros__parameters:
+    thread_priority: 50
     robot_description: iiwa
     joints: [lbr_iiwa_joint_1, lbr_iiwa_joint_2, lbr_iiwa_joint_3, lbr_iiwa_joint_4,
              lbr_iiwa_joint_5, lbr_iiwa_joint_6, lbr_iiwa_joint_7]
@@ -80,6 +85,7 @@ joint_controller:
 # commands the plant only in the endpoint modes (mode: above)
 endpoint_controller:
   ros__parameters:
+    thread_priority: 50
     robot_description: iiwa
     base_frame: lbr_iiwa_link_0
     tip_frame: lbr_iiwa_link_7

@@ -75,6 +75,7 @@ from sim_nodes.common import Bound, spin_plant
 from sim_nodes.parameters import MANIPULATOR_PLANT
 
 PARAMETERS = MANIPULATOR_PLANT
+MAX_LAG_S = 0.01  # wall s behind schedule before the plant stops catching up
 WORLD_FRAMES = ('', 'world')
 
 
@@ -461,6 +462,7 @@ class ManipulatorPlant(Node):
         if k % self.clock_every == 0:
             self.publish_clock()
         if k % self.publish_every == 0:
+            self._poll_commands()    # an answer to the previous state that came in the burst
             w = self.sim.take_sensor_mean()
             if not (self.p.drop_joint_states and self.rng.random() < self.p.drop_joint_states):
                 self.publish_state()
@@ -509,8 +511,7 @@ class ManipulatorPlant(Node):
                 executor.spin_once(timeout_sec=0.0)
                 self.diag.maybe_publish(now)
                 next_spin = now + self.SPIN_PERIOD_S
-            if self.sim.step_count % self.publish_every == 0:
-                self._poll_commands()     # once per burst: a command answers a state
+            self._poll_commands()
             self.step()
             if self.p.lockstep and self.engaged and self.sim.step_count % self.publish_every == 0:
                 self._wait_for_answer(executor)
@@ -522,8 +523,11 @@ class ManipulatorPlant(Node):
                 ahead = t0 + self.sim.step_count * wall_per_step - time.monotonic()
                 if ahead > 0:
                     time.sleep(ahead)
-                elif ahead < -self.publish_every * wall_per_step:
-                    self.diag.add('late periods')
+                elif ahead < -MAX_LAG_S:
+                    # behind schedule (the process was not scheduled): no catching up in a
+                    # rush of states the controllers could not answer; sim time slows down
+                    t0 -= ahead
+                    self.diag.add('late periods (sim time slowed down)')
 
     def _wait_for_answer(self, executor):
         deadline = time.monotonic() + self.p.lockstep_timeout

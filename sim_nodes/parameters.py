@@ -2,7 +2,7 @@
 ``--set`` names and values without loading the physics engine (importing pybullet prints a
 banner and takes time)."""
 
-from robolab_ros.nodes.params import Param, finite_list, non_negative, one_of, positive
+from robolab_ros.nodes.params import Param, finite_list, non_negative, one_of, positive, priority
 from robolab_ros.robots import IIWA_JOINTS
 
 
@@ -24,6 +24,8 @@ MANIPULATOR_PLANT = {
                                one_of('position', 'velocity', 'effort')),
     'command_timeout': Param(0.5, 's of sim time without a valid command before holding',
                              positive),
+    'thread_priority': Param(0, 'SCHED_FIFO priority of the process, 1..99 (ros2_control '
+                             "convention); 0 = normal scheduling", priority),
     'lockstep': Param(False, 'after each /joint_states wait (up to lockstep_timeout of wall '
                       'time) for the command that answers it, so a starved controller never '
                       'falls behind the physics (a test mode, like Gazebo lockstep); off = '

@@ -51,6 +51,8 @@ from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import ParameterError, declare_all
 from robolab_ros.nodes.runtime import run_node, running
 from sim_nodes.common import Bound, spin_plant
+from robolab_ros.ros.diagnostics import OK, NodeDiagnostics
+from robolab_ros.ros.qos import CLOCK_QOS
 from robolab_ros.ros.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD_VEHICLE,
                                     ODOM, PLAN, VEHICLE_JOINT_STATES)
 from robolab_ros.nodes.vehicle_planner import arrays_from_path_msg, plan_qos
@@ -99,8 +101,12 @@ class WheeledPlant(Node):
         self.step_count = 0
         self.publish_every = self.every(self.p.odom_rate)
         self.clock_every = self.every(self.p.clock_rate)
-        self.clock_pub = self.create_publisher(
-            Clock, CLOCK, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.clock_pub = self.create_publisher(Clock, CLOCK, CLOCK_QOS)
+        # the stepping loop's pacing waits spin the executor, so the wall timer fires
+        self.diag = NodeDiagnostics(self, report=self._report)
+
+    def _report(self):
+        return OK, f'sim time {self.step_count * self.p.time_step:.2f} s', {}
 
     def every(self, rate):
         """Physics steps per period of ``rate`` (Hz of sim time), at least 1."""
@@ -211,6 +217,7 @@ class WheeledPlant(Node):
                 now = time.monotonic()
                 if now - deadline > MAX_LAG_S:
                     t0, n0 = now, self.step_count
+                    self.diag.add('late steps (sim time slowed down)')
                     continue
                 while (ahead := deadline - time.monotonic()) > 0:
                     executor.spin_once(timeout_sec=ahead)

@@ -68,10 +68,7 @@ def run_scenario(sc, log_dir, record=None):
            str(domain)]
     for s in sc.sets:
         cmd += ['--set', s]
-    # A recorded run (the sample bag) runs the plant in lockstep: each command answers the
-    # joint state just before it, so a replay into the controller alone can reproduce it
-    # (test/test_replay_regression.py) even when this machine is too loaded for real time.
-    cmd += ['--record', record, '--set', 'manipulator_plant.lockstep=true'] if record else []
+    cmd += ['--record', record] if record else []
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)

@@ -1,9 +1,8 @@
 """The endpoint-control part of ``make demo``: each endpoint mode reaching its goal.
 
 Every scenario starts ``robolab launch manipulator --duration S --set /**.mode=...`` on a free
-ROS domain (log in ``out/demo_endpoint_<scenario>.log``), with the plant in ``lockstep`` so
-that the numbers measure the control laws and not the machine's load, gives the goal from
-this process and computes the metric from the plant's own topics (``/joint_states`` through
+ROS domain (log in ``out/demo_endpoint_<scenario>.log``), the plant at real time, gives the
+goal from this process and computes the metric from the plant's own topics (``/joint_states`` through
 pinocchio's FK, the wrist force/torque sensor):
 
 - a Cartesian straight line at 0.2 m/s, position- (3.4) and torque-controlled (3.5, full
@@ -85,8 +84,7 @@ def run_endpoint_scenario(sc, log_dir, command=None):
         .replace(')', '')
     log_path = os.path.join(log_dir, f'demo_endpoint_{slug}.log')
     cmd = list(command or [sys.executable, '-m', 'robolab_ros.cli', 'launch', 'manipulator'])
-    cmd += ['--domain-id', str(domain), '--duration', str(sc.duration),
-            '--set', 'manipulator_plant.lockstep=true']
+    cmd += ['--domain-id', str(domain), '--duration', str(sc.duration)]
     for s in sc.sets:
         cmd += ['--set', s]
 
@@ -190,7 +188,7 @@ def print_endpoint_summary(results):
     if not results:
         return
     print()
-    print('endpoint control (plant in lockstep; metrics from /joint_states and the wrist sensor)')
+    print('endpoint control (plant at real time; metrics from /joint_states and the wrist sensor)')
     print(f'{"scenario":36s} {"metric":28s} {"value":>10s} {"tolerance":>10s} '
           f'{"control Hz":>11s} {"rtf":>6s} {"launcher":>9s}  result')
     for r in results:

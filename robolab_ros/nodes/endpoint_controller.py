@@ -51,7 +51,7 @@ from robolab_ros.errors import InputError
 from robolab_ros.manipulator.inverses import DLSParams
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
-                                      non_negative, one_of, positive)
+                                      non_negative, one_of, positive, priority)
 from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
@@ -84,6 +84,8 @@ def _non_negative_list(length):
 
 
 PARAMETERS = {
+    'thread_priority': Param(0, 'SCHED_FIFO priority of the process, 1..99 (ros2_control '
+                             "convention); 0 = normal scheduling", priority),
     'mode': Param('joint', "which controller commands the plant: 'joint' (the joint "
                   "controller; this node only measures), 'endpoint_position', 'endpoint_force'",
                   one_of(*MODES)),

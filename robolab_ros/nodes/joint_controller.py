@@ -35,7 +35,7 @@ from robolab_ros.control.joint_control import (EFFORT_LAWS, INTERFACES, JointCon
                                                predicted_step_metrics)
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
-                                      non_negative, one_of, positive)
+                                      non_negative, one_of, positive, priority)
 from robolab_ros.nodes.joint_states import JointStateReader, stamp_seconds
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
@@ -53,6 +53,8 @@ _PD_KD = [34.3, 49.4, 10.5, 10.7, 0.253, 0.175, 0.02]
 MODES = ('joint', 'endpoint_position', 'endpoint_force')   # as the endpoint controller's
 
 PARAMETERS = {
+    'thread_priority': Param(0, 'SCHED_FIFO priority of the process, 1..99 (ros2_control '
+                             "convention); 0 = normal scheduling", priority),
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
     'tip_frame': Param(IIWA_TIP_FRAME, 'endpoint frame of the URDF'),
     'joints': Param(list(IIWA_JOINTS), 'joint names, in command order'),

@@ -57,6 +57,11 @@ def finite_list(length=None):
     return check
 
 
+def priority(v):
+    return None if isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 99 else \
+        'an integer in 0..99'
+
+
 def _finite(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 

@@ -6,6 +6,7 @@ runs no callbacks and ignores SIGTERM; ``spin_once(timeout_sec=...)`` in a loop 
 the executor here and every node follows.
 """
 
+import os
 import signal
 import sys
 import threading
@@ -71,6 +72,7 @@ def run_node(node_factory, args=None, spin_fn=spin):
     code = 0
     try:
         node = node_factory()
+        apply_thread_priority(node)
         spin_fn(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -88,6 +90,25 @@ def run_node(node_factory, args=None, spin_fn=spin):
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def apply_thread_priority(node):
+    """ros2_control's ``thread_priority`` convention: a node that declares the parameter with
+    a value in 1..99 runs its process under SCHED_FIFO at that priority (real-time scheduling:
+    it preempts every normal process when a message wakes it); 0 leaves normal scheduling.
+    Where the system does not permit it, one warning says so and the node runs on."""
+    if not node.has_parameter('thread_priority'):
+        return
+    prio = node.get_parameter('thread_priority').value
+    if not prio:
+        return
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except (PermissionError, OSError) as exc:
+        node.get_logger().warn(f'thread_priority {prio}: SCHED_FIFO not permitted ({exc}); '
+                               'running with normal scheduling')
+        return
+    node.get_logger().info(f'SCHED_FIFO priority {prio}')
 
 
 def main_exit(code):

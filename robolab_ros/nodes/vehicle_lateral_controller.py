@@ -48,6 +48,7 @@ from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import Param, declare_all, non_negative, one_of, positive
 from robolab_ros.nodes.joint_states import stamp_seconds
 from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.topics import (BICYCLE_REFERENCE, LANE_VISIBLE, LATERAL_DIAGNOSTICS,
                                     LATERAL_MODE, LEAD_VEHICLE, ODOM, PLAN)
 from robolab_ros.nodes.vehicle_planner import arrays_from_path_msg, plan_qos
@@ -150,7 +151,15 @@ class VehicleLateralController(Node):
         self.create_subscription(PointStamped, LEAD_VEHICLE, self._on_lead, latest)
         self.create_subscription(Bool, LANE_VISIBLE, self._on_lane, 10)
         self.create_timer(1.0 / p.control_rate, self._tick)
+        self.diag = NodeDiagnostics(self, report=self._report)
         self.get_logger().info(f"law {p.law!r} at {p.control_rate} Hz, {p.speed} m/s")
+
+    def _report(self):
+        if self.odom is None:
+            return WARN, 'no /odom yet', {}
+        if self.path is None:
+            return WARN, 'no /plan yet', {}
+        return OK, 'finished the path' if self.finished else f'law {self.p.law}', {}
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_odom(self, msg):

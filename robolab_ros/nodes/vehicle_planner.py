@@ -30,6 +30,7 @@ from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import (Param, declare_all, finite_list, non_negative, one_of,
                                       positive)
 from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.diagnostics import NodeDiagnostics
 from robolab_ros.ros.topics import PLAN, ROUTE
 from robolab_ros.vehicle.planning import (SCENARIOS, max_curvature_for, scenario_path,
                                           spline_path, validate_route)
@@ -99,6 +100,7 @@ class VehiclePlanner(Node):
         self.kappa_max = max_curvature_for(self.p.wheelbase, self.p.max_steer)
         self.pub = self.create_publisher(PathMsg, PLAN, plan_qos())
         self.create_subscription(PathMsg, ROUTE, self._on_route, plan_qos())
+        self.diag = NodeDiagnostics(self)
         if self.p.scenario != 'none':
             self._publish(self._preset(), f'scenario {self.p.scenario!r}')
 

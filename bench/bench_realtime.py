@@ -1,0 +1,184 @@
+"""Real time, side by side in one run (issue "Real time"): the manipulator graph in lock-step
+and at real time, beside a bare rclpy pair as the floor.
+
+For each configuration ``robolab launch manipulator`` runs on its own domain; after a warm-up
+the CPU of every node process is read from /proc (utime + stime, as
+``shared/tools/graph-cpu`` does) over a fixed wall window, while this process collects the
+plant's ``/diagnostics``: the fraction of joint states that got a fresh command before the
+next one, and the closed-loop delay (a joint state's publication -> the DDS source time of
+the command that answers it, as the plant takes it; the median of the per-second p50 and the
+largest per-second p99). The floor is ``bench.rt_pair``: a 500 Hz JointState publisher and
+an echoing subscriber (its delay is the round trip).
+
+The endpoint rows hold the pose in ``endpoint_position`` / ``endpoint_force`` mode with the
+torque laws and full dynamics: every tick computes the whole law, as while executing.
+"""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from bench.common import Table
+from robolab_ros.launch.domains import reserve_domain_id
+
+WARMUP_S = 8.0
+WINDOW_S = 10.0
+TICK = os.sysconf('SC_CLK_TCK')
+
+CONFIGS = (
+    ('joint mode idle, lock-step', ('manipulator_plant.lockstep=true',)),
+    ('joint mode idle, real time', ()),
+    ('joint mode idle, real time, thread_priority 0',
+     ('/**.thread_priority=0',)),
+    ('endpoint torque (3.5), full dynamics, real time',
+     ('/**.mode=endpoint_position', '/**.command_interface=effort',
+      'endpoint_controller.dynamics=full')),
+    ('endpoint force (3.6), real time',
+     ('/**.mode=endpoint_force', '/**.command_interface=effort')),
+)
+
+
+def _cpu_ticks(pid):
+    total, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            with open(f'/proc/{p}/stat') as f:
+                fields = f.read().rsplit(')', 1)[1].split()
+            total += int(fields[11]) + int(fields[12])
+            with open(f'/proc/{p}/task/{p}/children') as f:
+                todo += [int(c) for c in f.read().split()]
+        except (FileNotFoundError, ProcessLookupError, PermissionError):
+            pass
+    return total
+
+
+def _env(domain):
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
+
+
+def _stop(proc):
+    for sig, wait in ((signal.SIGINT, 8), (signal.SIGKILL, 2)):
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, sig)
+                proc.wait(wait)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                pass
+
+
+class _Diagnostics:
+    """This process's subscription to /diagnostics: the plant's per-second statuses."""
+
+    def __init__(self, domain):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from robolab_ros.nodes.runtime import make_executor
+        from robolab_ros.ros.qos import DIAGNOSTICS_QOS
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.node = rclpy.create_node('bench_realtime', context=self.ctx)
+        self.plant = []
+        self.collect = False
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on, DIAGNOSTICS_QOS)
+        self.ex = make_executor(self.ctx)
+        self.ex.add_node(self.node)
+
+    def _on(self, msg):
+        for s in msg.status:
+            if s.name == 'manipulator_plant' and self.collect:
+                self.plant.append({kv.key: kv.value for kv in s.values})
+
+    def spin(self, seconds):
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.ex.spin_once(timeout_sec=min(left, 0.1))
+
+    def close(self):
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
+
+
+def graph_row(name, sets):
+    domain = reserve_domain_id()
+    diag = _Diagnostics(domain)
+    log = tempfile.NamedTemporaryFile('w+', suffix='.log', delete=False)
+    cmd = [sys.executable, '-m', 'robolab_ros.cli', 'launch', 'manipulator', '--domain-id',
+           str(domain)]
+    for s in sets:
+        cmd += ['--set', s]
+    proc = subprocess.Popen(cmd, env=_env(domain), stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    try:
+        diag.spin(WARMUP_S)
+        with open(log.name) as f:
+            pids = dict(re.findall(r'started (\S+) pid=(\d+)', f.read()))
+        c0 = {n: _cpu_ticks(int(p)) for n, p in pids.items()}
+        t0 = time.monotonic()
+        diag.collect = True
+        diag.spin(WINDOW_S)
+        wall = time.monotonic() - t0
+        cpu = {n: (_cpu_ticks(int(p)) - c0[n]) / TICK / wall * 100 for n, p in pids.items()}
+    finally:
+        _stop(proc)
+        diag.close()
+    states = sum(int(d.get('joint states', 0)) for d in diag.plant)
+    answered = sum(int(d.get('answered', 0)) for d in diag.plant)
+    p50 = [float(d['answer latency p50 (us)']) for d in diag.plant
+           if 'answer latency p50 (us)' in d]
+    p99 = [float(d['answer latency p99 (us)']) for d in diag.plant
+           if 'answer latency p99 (us)' in d]
+    return [name, cpu.get('manipulator_plant', 0.0), cpu.get('joint_controller', 0.0),
+            cpu.get('endpoint_controller', 0.0), cpu.get('manipulator_planner', 0.0),
+            cpu.get('trajectory_generator', 0.0), sum(cpu.values()),
+            answered / states if states else float('nan'),
+            float(np.median(p50)) if p50 else float('nan'), max(p99) if p99 else float('nan')]
+
+
+def pair_row():
+    domain = reserve_domain_id()
+    env = _env(domain)
+    out = tempfile.mktemp(suffix='.json')
+    echo = subprocess.Popen([sys.executable, '-m', 'bench.rt_pair', 'echo'], env=env,
+                            start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    pub = subprocess.Popen([sys.executable, '-m', 'bench.rt_pair', 'pub',
+                            str(WARMUP_S + WINDOW_S), out], env=env, start_new_session=True,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(WARMUP_S)
+        c0 = (_cpu_ticks(pub.pid), _cpu_ticks(echo.pid))
+        t0 = time.monotonic()
+        time.sleep(WINDOW_S)
+        wall = time.monotonic() - t0
+        c1 = (_cpu_ticks(pub.pid), _cpu_ticks(echo.pid))
+        pub.wait(30)
+    finally:
+        _stop(pub)
+        _stop(echo)
+    with open(out) as f:
+        res = json.load(f)
+    rtt = np.array(res['rtt_ns']) / 1e3
+    cpu = [(b - a) / TICK / wall * 100 for a, b in zip(c0, c1)]
+    return ['bare rclpy pair (500 Hz publisher + echo)', cpu[0], cpu[1], float('nan'),
+            float('nan'), float('nan'), sum(cpu), len(rtt) / max(res['sent'], 1),
+            float(np.percentile(rtt, 50)), float(np.percentile(rtt, 99))]
+
+
+def run():
+    rows = [pair_row()] + [graph_row(name, sets) for name, sets in CONFIGS]
+    return [Table(f'Real time: CPU per node (% of one core, {WINDOW_S:.0f} s window), answered '
+                  'fraction and closed-loop delay (plant diagnostics); the pair: publisher / '
+                  'echo CPU, round trip',
+                  ['configuration', 'plant', 'joint ctrl', 'endpoint ctrl', 'planner',
+                   'generator', 'total', 'answered', 'delay p50 us', 'delay p99 us'], rows)]
