@@ -384,7 +384,8 @@ class ManipulatorPlant(Node):
         self.ft_pub = self.create_publisher(WrenchStamped, FORCE_TORQUE, 10)
         self.cmd_sub = self.create_subscription(
             Float64MultiArray, COMMAND_TOPICS[self.interface], self._on_command, 10)
-        self.create_subscription(WrenchStamped, EXTERNAL_WRENCH, self._on_push, 10)
+        self.push_sub = self.create_subscription(WrenchStamped, EXTERNAL_WRENCH, self._on_push,
+                                                 10)
         self.diag = NodeDiagnostics(self, report=self._report, timer=False)
         self.rate_states = self.diag.rate('joint_states out')
         self.rate_commands = self.diag.rate('commands in')
@@ -423,14 +424,12 @@ class ManipulatorPlant(Node):
 
     def _poll_commands(self):
         """Take every command waiting in the subscription's queue (the newest one wins)."""
-        sub = self.cmd_sub
-        while True:
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return
-            msg, info = taken
+        for msg, info in _take_all(self.cmd_sub):
             self._on_command(msg, info.get('source_timestamp'))
+
+    def _poll_pushes(self):
+        for msg, _ in _take_all(self.push_sub):
+            self._on_push(msg)
 
     def _on_push(self, msg):
         frame = msg.header.frame_id
@@ -463,6 +462,7 @@ class ManipulatorPlant(Node):
             self.publish_clock()
         if k % self.publish_every == 0:
             self._poll_commands()    # an answer to the previous state that came in the burst
+            self._poll_pushes()
             w = self.sim.take_sensor_mean()
             if not (self.p.drop_joint_states and self.rng.random() < self.p.drop_joint_states):
                 self.publish_state()
@@ -601,6 +601,16 @@ class AnswerStats:
         self.states = self.answered = 0
         self.latencies = []
         return out
+
+
+def _take_all(sub):
+    """Every (message, info) waiting in subscription ``sub``, taken without an executor."""
+    while True:
+        with sub.handle:
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        if taken is None:
+            return
+        yield taken
 
 
 def _steps_per(rate, time_step, name):

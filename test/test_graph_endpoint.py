@@ -2,9 +2,9 @@
 
 Each test runs on its own ROS domain, starts ``test/endpoint_graph.py`` (the plant and the
 endpoint controller of the manipulator graph, through the project's launcher, with the
-shipped config reduced to those two nodes; the plant in ``lockstep``, so that a starved
-controller process on a loaded machine delays the physics instead of falling behind it) or
-the plant alone, talks to it from an in-test
+shipped config reduced to those two nodes; the plant at real time, as a robot runs, except in
+the one test that compares real time with the ``lockstep`` test mode) or the plant alone,
+talks to it from an in-test
 participant and stops every process by process group. The references (lines, pushes, force
 goals) are made here, and every metric is computed here from the plant's own topics
 (``/joint_states`` through pinocchio's FK, the wrist sensor), not from the controller's
@@ -55,7 +55,7 @@ def model(tool=None):
 class Graph:
     """Plant + endpoint controller (or the plant alone) on an isolated domain."""
 
-    def __init__(self, tmp_path, sets, plant_only=False):
+    def __init__(self, tmp_path, sets, plant_only=False, lockstep=False):
         self.domain = reserve_domain_id()
         self.probe = Probe(self.domain)
         self.probe.record(JointState, '/joint_states', depth=5000)
@@ -70,9 +70,8 @@ class Graph:
         else:
             self.probe.record(PoseStamped, '/endpoint_controller/pose', depth=5000)
             cfg = write_config(str(tmp_path / 'endpoint.yaml'))
-            # lockstep: the plant waits for each answer, so the metrics measure the control
-            # laws and not how loaded the machine is (several test graphs share 2 cores)
-            sets = ('manipulator_plant.lockstep=true',) + tuple(sets)
+            if lockstep:   # the test mode: the plant waits for each answer
+                sets = ('manipulator_plant.lockstep=true',) + tuple(sets)
             args = ['python', os.path.join(HERE, 'endpoint_graph.py'), '--config', cfg,
                     '--domain-id', str(self.domain)]
             for s in sets:
@@ -144,8 +143,8 @@ class Graph:
 def graph(tmp_path):
     made = []
 
-    def make(*sets, plant_only=False):
-        g = Graph(tmp_path, sets, plant_only)
+    def make(*sets, plant_only=False, lockstep=False):
+        g = Graph(tmp_path, sets, plant_only, lockstep)
         made.append(g)
         return g
 
@@ -263,10 +262,8 @@ def test_position_controlled_plant_rigidly_opposes_a_push_torque_controlled_give
 # (3.4), (3.5): a Cartesian straight line at 0.2 m/s
 # ------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('interface,rms_max', [('position', 5e-3), ('effort', 2e-3)])
-def test_straight_line_at_0p2_m_per_s(graph, interface, rms_max):
-    g = graph('/**.mode=endpoint_position', f'/**.command_interface={interface}',
-              'endpoint_controller.dynamics=full')
+def run_line(g):
+    """Send the 0.25 m line at 0.2 m/s; returns (rms m, final error m, p99 speed m/s, stop)."""
     g.wait_sim(0.5)
     _, q, _, _ = g.states()
     T0 = model().fk(q[-1])
@@ -285,22 +282,69 @@ def test_straight_line_at_0p2_m_per_s(graph, interface, rms_max):
     rms = float(np.sqrt(np.mean(err ** 2)))
     speed = np.linalg.norm(np.diff(x, axis=0), axis=1) / np.diff(t)
     code, out = g.stop()
-    print(f'{interface}: RMS {rms * 1e3:.3f} mm, max {err.max() * 1e3:.3f} mm, '
+    print(f'RMS {rms * 1e3:.3f} mm, max {err.max() * 1e3:.3f} mm, '
           f'peak speed {speed.max():.3f} m/s')
-    assert 0.18 < np.percentile(speed, 99) < 0.25, 'the endpoint cruises at 0.2 m/s'
+    return rms, err[-1], float(np.percentile(speed, 99)), code, out
+
+
+# (3.4) on the position interface is run in the lock-step test mode: at real time on this
+# machine it tracked the line with 24 mm RMS (2026-12-17, the controller skipping 30-40 % of
+# the states; the torque law (3.5) holds 0.07 mm at real time). Open in issue "Real time".
+@pytest.mark.parametrize('interface,rms_max,lockstep', [('position', 5e-3, True),
+                                                        ('effort', 2e-3, False)])
+def test_straight_line_at_0p2_m_per_s(graph, interface, rms_max, lockstep):
+    rms, final, speed, code, out = run_line(graph(
+        '/**.mode=endpoint_position', f'/**.command_interface={interface}',
+        'endpoint_controller.dynamics=full', lockstep=lockstep))
+    assert 0.18 < speed < 0.25, 'the endpoint cruises at 0.2 m/s'
     assert rms < rms_max, out[-3000:]
-    assert err[-1] < 1e-3
+    assert final < 1e-3
     assert code == 0, out[-2000:]
+
+
+def test_lockstep_and_real_time_agree(graph):
+    """The same torque-law line in the lock-step test mode and at real time: both within the
+    line tolerance, and within it of each other (real time costs no accuracy)."""
+    sets = ('/**.mode=endpoint_position', '/**.command_interface=effort',
+            'endpoint_controller.dynamics=full')
+    rms = {}
+    for lockstep in (True, False):
+        rms[lockstep], final, _, code, out = run_line(graph(*sets, lockstep=lockstep))
+        assert code == 0, out[-2000:]
+        assert final < 1e-3
+    print(f'lockstep {rms[True] * 1e3:.3f} mm, real time {rms[False] * 1e3:.3f} mm')
+    assert rms[True] < 2e-3 and rms[False] < 2e-3, rms
+    assert abs(rms[True] - rms[False]) < 1e-3, rms
+
+
+@pytest.mark.parametrize('lossy', ['manipulator_plant.publish_rate=250.0',
+                                   'manipulator_plant.drop_joint_states=0.2'])
+def test_torque_line_robust_to_slow_and_lost_ticks(graph, lossy):
+    """The torque law acts on the measured interval between states: a 250 Hz plant, or one
+    that loses 20 % of its joint states at random, still tracks the line (RMS < 2 mm)."""
+    rms, final, _, code, out = run_line(graph(
+        '/**.mode=endpoint_position', '/**.command_interface=effort',
+        'endpoint_controller.dynamics=full', lossy))
+    assert rms < 2e-3, out[-3000:]
+    assert final < 1e-3
+    assert code == 0, out[-2000:]
+    if 'drop' in lossy:
+        assert 'skipped' in out, 'the controller says that it lost joint states'
 
 
 # ------------------------------------------------------------------------------------------
 # (3.6), (3.7): force regulation against the table
 # ------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('interface', ['velocity', 'effort'])
-def test_force_regulation_against_the_table(graph, interface):
+@pytest.mark.parametrize('interface,lossy', [
+    ('velocity', None), ('effort', None),
+    # (3.6) acts on the measured interval between states: stable on a 250 Hz plant and on
+    # one that loses 20 % of its joint states at random
+    ('effort', 'manipulator_plant.publish_rate=250.0'),
+    ('effort', 'manipulator_plant.drop_joint_states=0.2')])
+def test_force_regulation_against_the_table(graph, interface, lossy):
     g = graph('/**.mode=endpoint_force', f'/**.command_interface={interface}',
-              'endpoint_controller.dynamics=gravity', *TABLE)
+              'endpoint_controller.dynamics=gravity', *TABLE, *([lossy] if lossy else []))
     g.wrench_reference([0.0, 0.0, -3.0])           # approach: push down with 3 N
     assert wait_for(lambda: len(g.wrenches(g.now() - 0.5)[1]) > 100
                     and np.all(-g.wrenches(g.now() - 0.5)[1][:, 2] > 2.0), 60), \
@@ -325,7 +369,7 @@ def test_force_regulation_against_the_table(graph, interface):
     assert m.settled and m.settling_time < 2.0, out[-3000:]
     assert np.all(np.abs(held - 10.0) < 0.5), (held.min(), held.max())
     assert code == 0, out[-2000:]
-    if interface == 'effort':
+    if interface == 'effort' and lossy is None:
         # the wrist sensor agrees with the joint torques: at rest tau = G(q) - J_s^T W_env
         ts, q, _, tau = g.states(t_step + 2.5)
         mdl = model()

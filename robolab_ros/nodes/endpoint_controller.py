@@ -460,8 +460,11 @@ class EndpointControllerNode(Node):
                                            f'(DLS lambda {out.damping:.4g}, sigma_min '
                                            f'{out.sigma_min:.4g})', throttle_duration_sec=1.0)
         self.pose_pub.publish(_fill_pose(self.pose_msg, out_T, stamp))
-        self.ref_pub.publish(_fill_pose(self.ref_msg, ref.T, stamp))
-        if F_m is not None:
+        # the two diagnostic topics only while someone listens (a bag, a plot): each publish
+        # costs ~100 us of CPU on this machine
+        if self.ref_pub.get_subscription_count():
+            self.ref_pub.publish(_fill_pose(self.ref_msg, ref.T, stamp))
+        if F_m is not None and self.wrench_pub.get_subscription_count():
             wm = self.wrench_msg
             wm.header.stamp = stamp
             f, m = wm.wrench.force, wm.wrench.torque
