@@ -110,6 +110,44 @@ def test_dynamic_null_space_torque_matches_the_6_12_projector(iiwa):
     np.testing.assert_allclose(J @ np.linalg.solve(M, got), 0.0, atol=1e-10)
 
 
+def test_dynamic_null_space_torque_at_a_singularity_matches_the_6_12_projector(iiwa):
+    """Rank 5 (one row of J repeated): the rank comes from J's SVD, the projector still
+    moves no endpoint and equals task_dynamics' SVD projector of the weighted Jacobian."""
+    J, M = iiwa.jacobian(Q_TEST), iiwa.mass_matrix(Q_TEST)
+    J[5] = J[4]
+    tau_n = RNG.normal(size=7)
+    got = dynamic_null_space_torque(J, M, tau_n)
+    np.testing.assert_allclose(got, dynamic_null_space_projector(J, M) @ tau_n, atol=1e-9)
+    np.testing.assert_allclose(J @ np.linalg.solve(M, got), 0.0, atol=1e-10)
+    np.testing.assert_allclose(dynamic_null_space_torque(np.zeros((6, 7)), M, tau_n), tau_n)
+
+
+def test_wrench_on_environment_fast_and_checked_paths_agree():
+    R = rotations.quat_to_matrix(rotations.quat_normalize(RNG.normal(size=4)))
+    T = rotations.make_transform(R, RNG.normal(size=3))
+    p_e, f, m = RNG.normal(size=(3, 3))
+    fast = wrench_on_environment(T, p_e, f, m)                   # arrays
+    checked = wrench_on_environment(T.tolist(), list(p_e), list(f), list(m))
+    np.testing.assert_allclose(fast, checked, atol=1e-14)
+    with pytest.raises(InputError, match='force_sensor must be finite'):
+        wrench_on_environment(T, p_e, np.array([np.nan, 0.0, 0.0]), m)
+    with pytest.raises(DimensionError, match='p_endpoint'):
+        wrench_on_environment(T, np.zeros(4), f, m)
+
+
+def test_cartesian_reference_is_checked_when_built():
+    bad = np.eye(4)
+    bad[0, 0] = 2.0
+    with pytest.raises(InputError, match='T'):
+        CartesianReference(bad)
+    with pytest.raises(DimensionError, match='twist'):
+        CartesianReference(np.eye(4), np.zeros(5))
+    with pytest.raises(InputError, match='accel must be finite'):
+        CartesianReference(np.eye(4), np.zeros(6), np.full(6, np.inf))
+    ref = CartesianReference(np.eye(4).tolist(), [0.0] * 6)
+    assert ref.T.shape == (4, 4) and ref.twist.dtype == float
+
+
 def test_limits_keep_directions():
     tw, hit = limit_twist(np.array([3.0, 4.0, 0.0, 0.0, 0.0, 2.0]), 1.0, 0.5)
     assert hit

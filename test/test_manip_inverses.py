@@ -8,11 +8,12 @@ from robolab_ros.manipulator.dh import iiwa_dh_chain
 from robolab_ros.manipulator.inverses import (DLSParams, SingularJacobianError,
                                               adaptive_damping, condition_number, dls_inverse,
                                               dls_solve, manipulability, pinv_tall, pinv_wide,
-                                              pseudo_inverse)
+                                              pseudo_inverse, thin_svd)
 from robolab_ros.manipulator.planar import planar_elbow, planar_jacobian
 from robolab_ros.manipulator.task_priority import (elbow_null_velocity,
                                                    joint_limit_avoidance_velocity,
                                                    joint_limit_cost, manipulability_gradient,
+                                                   manipulability_gradient_serial,
                                                    null_space_projector, prioritized_velocity,
                                                    task_priority_velocity)
 
@@ -143,6 +144,54 @@ def test_manipulability_gradient_matches_finite_difference_and_improves_w(chain)
     e = np.zeros(7)
     e[3] = 1e-5
     assert g[3] == pytest.approx((w(q + e) - w(q - e)) / 2e-5, rel=1e-4)
+
+
+def test_thin_svd_is_numpys_svd():
+    for shape in ((6, 7), (7, 6), (3, 3)):
+        J = RNG.normal(size=shape)
+        U, s, Vt = thin_svd(J)
+        Un, sn, Vtn = np.linalg.svd(J, full_matrices=False)
+        assert U.shape == Un.shape and Vt.shape == Vtn.shape
+        np.testing.assert_allclose(s, sn, atol=1e-12)
+        np.testing.assert_allclose((U * s) @ Vt, J, atol=1e-12)
+        np.testing.assert_allclose(U.T @ U, np.eye(len(s)), atol=1e-12)
+        np.testing.assert_allclose(Vt @ Vt.T, np.eye(len(s)), atol=1e-12)
+        np.testing.assert_allclose(thin_svd(J, compute_uv=False), sn, atol=1e-12)
+
+
+def test_closed_form_manipulability_gradient_matches_central_differences(chain):
+    """The bracket form of dJ/dq against central differences of w(q) of the numpy DH chain,
+    away from and near a singularity."""
+    for q in (np.array([0.3, 0.7, -0.4, -1.2, 0.5, 0.9, -0.3]),
+              np.array([0.1, 0.3, -0.2, 0.15, 0.4, -0.3, 0.2])):
+        J = chain.jacobian(q)
+        g = manipulability_gradient_serial(J)
+        np.testing.assert_allclose(g, manipulability_gradient(chain.jacobian, q), atol=1e-8)
+        np.testing.assert_allclose(manipulability_gradient_serial(J, thin_svd(J)), g)
+
+
+def test_closed_form_manipulability_gradient_with_a_prismatic_joint():
+    """A pinocchio chain of revolute, prismatic and revolute joints, a tool point off the
+    last axis: the closed form against central differences of pinocchio's Jacobians."""
+    import pinocchio as pin
+    model = pin.Model()
+    parent = 0
+    for k, joint in enumerate([pin.JointModelRZ(), pin.JointModelRY(), pin.JointModelPX(),
+                               pin.JointModelRX(), pin.JointModelRY(), pin.JointModelPZ(),
+                               pin.JointModelRZ()]):
+        placement = pin.SE3(pin.utils.rotate('x', 0.3 * k), np.array([0.1, 0.05 * k, 0.2]))
+        parent = model.addJoint(parent, joint, placement, f'j{k}')
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
+    fid = model.addFrame(pin.Frame('tool', parent, 0, pin.SE3(np.eye(3), np.array(
+        [0.05, -0.02, 0.1])), pin.FrameType.OP_FRAME))
+    data = model.createData()
+
+    def jacobian(q):
+        return pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+
+    q = np.array([0.2, -0.4, 0.3, 0.7, -0.5, 0.25, 0.1])
+    np.testing.assert_allclose(manipulability_gradient_serial(jacobian(q)),
+                               manipulability_gradient(jacobian, q), atol=1e-8)
 
 
 def test_elbow_as_secondary_endpoint_on_planar_arm():

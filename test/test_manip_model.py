@@ -68,6 +68,32 @@ def test_jacobian_matches_finite_differences(iiwa):
         np.testing.assert_allclose(iiwa.jacobian(q), _fd_jacobian(iiwa, q), atol=1e-7)
 
 
+def test_endpoint_state_is_fk_jacobian_and_drift_of_one_pass():
+    """T and J against pinocchio's own single-purpose calls on a second data, Jdot qd
+    against a central difference of J along qd."""
+    import pinocchio as pin
+    tool = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME, tool_offset=[0.0, 0.02, 0.1])
+    data = tool.model.createData()
+    rng = np.random.default_rng(5)
+    for q in tool.random_configuration(rng, 5):
+        qd = rng.normal(size=7)
+        pin.framesForwardKinematics(tool.model, data, q)
+        T_ref = data.oMf[tool.tip_frame_id].homogeneous
+        J_ref = pin.computeFrameJacobian(tool.model, data, q, tool.tip_frame_id,
+                                         pin.LOCAL_WORLD_ALIGNED)
+        T, J = tool.endpoint_state(q)
+        np.testing.assert_allclose(T, T_ref, atol=1e-14)
+        np.testing.assert_allclose(J, J_ref, atol=1e-14)
+        T2, J2, jdq = tool.endpoint_state(q, qd)
+        np.testing.assert_allclose(T2, T_ref, atol=1e-14)
+        np.testing.assert_allclose(J2, J_ref, atol=1e-14)
+        h = 1e-6
+        Jdot = (tool.jacobian(q + h * qd) - tool.jacobian(q - h * qd)) / (2 * h)
+        np.testing.assert_allclose(jdq, Jdot @ qd, atol=1e-7)
+    with pytest.raises(DimensionError, match='qd has length 6'):
+        tool.endpoint_state(np.zeros(7), np.zeros(6))
+
+
 def test_tool_offset_moves_endpoint_and_jacobian():
     off = np.array([0.01, -0.02, 0.1])
     plain = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
@@ -148,6 +174,10 @@ def test_bad_q_is_rejected(iiwa):
         iiwa.nonlinear_effects(np.zeros(7), np.zeros(6))
     with pytest.raises(InputError, match='tau must be finite'):
         iiwa.aba(np.zeros(7), np.zeros(7), [np.inf] + [0] * 6)
+    with pytest.raises(InputError, match='q must be finite'):
+        iiwa.fk([1e308, 1e308, 0, 0, np.nan, 0, 0])
+    # a finite q whose sum overflows passes the full check
+    assert np.isfinite(iiwa.gravity([1e308, 1e308, 0, 0, 0, 0, 0])).all()
     with pytest.raises(InputError, match='nosuch'):
         iiwa.frame_pose(np.zeros(7), 'nosuch')
     with pytest.raises(DimensionError, match='tool_offset'):

@@ -41,19 +41,29 @@ Additions a running robot needs, each documented where it acts:
 
 Pure numpy / pinocchio: the ``endpoint_controller`` node converts messages and calls
 :meth:`EndpointController.update` once per joint state.
+
+The tick is built for a 500 Hz loop (well under 100 us, ``bench/bench_endpoint.py``): one
+pinocchio pass gives T, J (and Jdot qd) (:meth:`RobotModel.endpoint_state`), one SVD of J
+serves the DLS inverse, its projector and the manipulability gradient (closed form,
+:func:`~robolab_ros.manipulator.task_priority.manipulability_gradient_serial`), gains and limits
+are checked once in :class:`EndpointControlParams` and references once when they are built,
+and the per-tick inputs get a cheap screen (shape and a finite sum) with the full check and
+its message only when the screen trips.
 """
 
+import math
+from bisect import bisect_right
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack as _lapack
 
 from robolab_ros import rotations
 from robolab_ros.errors import DimensionError, InputError, check_finite
-from robolab_ros.manipulator.inverses import DLSParams, adaptive_damping
-from robolab_ros.manipulator.task_priority import (joint_limit_avoidance_velocity,
-                                                   manipulability_gradient)
+from robolab_ros.manipulator.inverses import DLSParams, adaptive_damping, thin_svd
+from robolab_ros.manipulator.task_priority import manipulability_gradient_serial
 
 MODES = ('joint', 'endpoint_position', 'endpoint_force')
 INTERFACES = ('position', 'velocity', 'effort')
@@ -95,6 +105,25 @@ def pose_error(T_ref, T):
     return np.concatenate([T_ref[:3, 3] - T[:3, 3], err.e]), err
 
 
+def _pose_error_vector(T_ref, T):
+    """The e of :func:`pose_error` for two trusted (4, 4) float transforms, per tick.
+
+    ``r sin(theta)`` of ``R = R_ref R^T`` is the axial vector of its skew part,
+    (R - R^T) / 2 = sin(theta) [r]x (Rodrigues: the (1 - cos) [r]x^2 term is symmetric),
+    so only the six off-diagonal entries of R are formed.
+    """
+    (a00, a01, a02, ax), (a10, a11, a12, ay), (a20, a21, a22, az), _ = T_ref.tolist()
+    (b00, b01, b02, bx), (b10, b11, b12, by), (b20, b21, b22, bz), _ = T.tolist()
+    r21 = a20 * b10 + a21 * b11 + a22 * b12
+    r12 = a10 * b20 + a11 * b21 + a12 * b22
+    r02 = a00 * b20 + a01 * b21 + a02 * b22
+    r20 = a20 * b00 + a21 * b01 + a22 * b02
+    r10 = a10 * b00 + a11 * b01 + a12 * b02
+    r01 = a00 * b10 + a01 * b11 + a02 * b12
+    return np.array([ax - bx, ay - by, az - bz,
+                     0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)])
+
+
 def wrench_on_environment(T_base_sensor, p_endpoint, force_sensor, torque_sensor):
     """The wrench the endpoint exerts on the environment, base frame, about the endpoint.
 
@@ -122,17 +151,35 @@ def wrench_on_environment(T_base_sensor, p_endpoint, force_sensor, torque_sensor
     >>> np.round(wrench_on_environment(T, [0.0, 0.0, 0.4], [0, 0, 10], [0, 0, 0]), 9).tolist()
     [-0.0, -0.0, -10.0, -0.0, -0.0, -0.0]
     """
+    try:            # the per-tick path: float arrays of the right shapes, in floats
+        (r00, r01, r02, sx), (r10, r11, r12, sy), (r20, r21, r22, sz), _ = \
+            T_base_sensor.tolist()
+        ex, ey, ez = p_endpoint.tolist()
+        fx, fy, fz = force_sensor.tolist()
+        mx, my, mz = torque_sensor.tolist()
+        f0 = r00 * fx + r01 * fy + r02 * fz
+        f1 = r10 * fx + r11 * fy + r12 * fz
+        f2 = r20 * fx + r21 * fy + r22 * fz
+        dx, dy, dz = sx - ex, sy - ey, sz - ez
+        w = [-f0, -f1, -f2,
+             -(r00 * mx + r01 * my + r02 * mz + (dy * f2 - dz * f1)),
+             -(r10 * mx + r11 * my + r12 * mz + (dz * f0 - dx * f2)),
+             -(r20 * mx + r21 * my + r22 * mz + (dx * f1 - dy * f0))]
+        if math.isfinite(sum(w)):
+            return np.array(w)
+    except (AttributeError, TypeError, ValueError):
+        pass
     T = _mat('T_base_sensor', T_base_sensor, (4, 4))
-    p_e = _vec('p_endpoint', p_endpoint, 3)
-    f = T[:3, :3] @ _vec('force_sensor', force_sensor, 3)
-    m = T[:3, :3] @ _vec('torque_sensor', torque_sensor, 3)
+    p_e = _vec_checked('p_endpoint', p_endpoint, 3)
+    f = T[:3, :3] @ _vec_checked('force_sensor', force_sensor, 3)
+    m = T[:3, :3] @ _vec_checked('torque_sensor', torque_sensor, 3)
     m_e = m + np.cross(T[:3, 3] - p_e, f)
     return -np.concatenate([f, m_e])
 
 
 def limit_norm(v, limit):
     """``v`` scaled down to norm ``limit`` if longer; returns (v, scaled?)."""
-    n = float(np.linalg.norm(v))
+    n = math.sqrt(float(v @ v))
     if n > limit:
         return v * (limit / n), True
     return v, False
@@ -141,9 +188,23 @@ def limit_norm(v, limit):
 def limit_twist(twist, max_linear, max_angular):
     """Twist [v; w] with |v| <= max_linear (m/s) and |w| <= max_angular (rad/s), each by
     scaling; returns (twist, limited?)."""
-    v, a = limit_norm(twist[:3], max_linear)
-    w, b = limit_norm(twist[3:], max_angular)
-    return np.concatenate([v, w]), a or b
+    scale = _norm_scales(twist, max_linear, max_angular)
+    if scale is None:
+        return np.array(twist, dtype=float), False
+    return twist * scale, True
+
+
+def _norm_scales(x, limit_a, limit_b):
+    """None if |x[:3]| <= limit_a and |x[3:]| <= limit_b, else the (6,) factors that scale
+    each half down to its limit (the direction kept)."""
+    x0, x1, x2, x3, x4, x5 = x.tolist()
+    na = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    nb = math.sqrt(x3 * x3 + x4 * x4 + x5 * x5)
+    if na <= limit_a and nb <= limit_b:
+        return None
+    a = limit_a / na if na > limit_a else 1.0
+    b = limit_b / nb if nb > limit_b else 1.0
+    return np.array([a, a, a, b, b, b])
 
 
 def scale_to_joint_limits(qdot, limit):
@@ -153,7 +214,7 @@ def scale_to_joint_limits(qdot, limit):
     twist, only slower (the singularity-robust choice of 4.3; clipping each joint would
     bend the path).
     """
-    ratio = float(np.max(np.abs(qdot) / limit))
+    ratio = float((np.abs(qdot) / limit).max())
     if ratio > 1.0:
         return qdot / ratio, 1.0 / ratio
     return qdot, 1.0
@@ -186,16 +247,20 @@ def dls_with_null_space(J, xdot, qdot_n=None, dls=DLSParams(), svd=None):
         The damping used, units of J^2.
     sigma_min : float
     """
-    U, s, Vt = np.linalg.svd(J, full_matrices=False) if svd is None else svd
-    lam = adaptive_damping(s[-1], dls)
-    if s[-1] <= 1e-12 * s[0] and lam == 0.0:
-        raise InputError(f'J is singular (sigma_min {s[-1]:.3e}) and lambda_max is 0: '
+    U, s, Vt = thin_svd(J) if svd is None else svd
+    s_max, s_min = float(s[0]), float(s[-1])
+    lam = adaptive_damping(s_min, dls)
+    if s_min <= 1e-12 * s_max and lam == 0.0:
+        raise InputError(f'J is singular (sigma_min {s_min:.3e}) and lambda_max is 0: '
                          f'no damped solution; give DLSParams a lambda_max > 0')
-    qdot = Vt.T @ ((s / (s * s + lam)) * (U.T @ xdot))       # J^T (J J^T + lam I)^-1 xd
-    if qdot_n is not None:
-        Vr = Vt[s > 1e-10 * s[0]]
-        qdot = qdot + qdot_n - Vr.T @ (Vr @ qdot_n)
-    return qdot, lam, float(s[-1])
+    y = (1.0 / s if lam == 0.0 else s / (s * s + lam)) * np.dot(xdot, U)
+    # J^T (J J^T + lam I)^-1 xd = V y; (I - V_r V_r^T) qd_N with V_r the rows of Vt kept
+    if qdot_n is None:
+        return np.dot(y, Vt), lam, s_min
+    if s_min > 1e-10 * s_max:
+        return qdot_n + np.dot(y - np.dot(Vt, qdot_n), Vt), lam, s_min
+    Vr = Vt[s > 1e-10 * s_max]
+    return np.dot(y, Vt) + qdot_n - np.dot(np.dot(Vr, qdot_n), Vr), lam, s_min
 
 
 def dls_acceleration(J, a, dls=DLSParams(), svd=None):
@@ -203,15 +268,21 @@ def dls_acceleration(J, a, dls=DLSParams(), svd=None):
     return dls_with_null_space(J, a, None, dls, svd)[0]
 
 
-def dynamic_null_space_torque(J, M, tau_n, rcond=1e-10):
+def dynamic_null_space_torque(J, M, tau_n, rcond=1e-10, svd=None):
     """(I - J^T Jbar^T) tau_N (6.12), (6.13), N m: a torque that causes no endpoint
     acceleration.
 
     The per-tick form of :func:`robolab_ros.manipulator.task_dynamics.dynamic_null_space_projector`
-    (the same matrix, applied to one vector): with M = L L^T and Jw = J L^-T,
-    I - J^T Jbar^T = L (I - Jw^+ Jw) L^-1, the projector from the SVD of Jw (rank from
-    ``rcond``), so that J M^-1 (I - J^T Jbar^T) vanishes to rounding even near a
-    singularity.
+    (the same matrix, applied to one vector). J^T Jbar^T = J^T (J M^-1 J^T)^-1 J M^-1 depends
+    on J only through its row space: with V_r the right singular vectors of J whose singular
+    values exceed ``rcond`` sigma_max,
+
+        (I - J^T Jbar^T) tau_N = tau_N - V_r W^-1 V_r^T M^-1 tau_N,   W = V_r^T M^-1 V_r,
+
+    the matrix L (I - Jw^+ Jw) L^-1 of the weighted Jacobian Jw = J L^-T (M = L L^T). W is as
+    well conditioned as M however close J is to a singularity, so J M^-1 (I - J^T Jbar^T)
+    vanishes to rounding there too; the rank is J's. LAPACK is called directly (Cholesky of
+    M, one solve with r + 1 right-hand sides, Cholesky solve of W).
 
     Parameters
     ----------
@@ -220,13 +291,38 @@ def dynamic_null_space_torque(J, M, tau_n, rcond=1e-10):
         Joint-space inertia, symmetric positive definite, kg m^2.
     tau_n : ndarray (n,)
         Null-space torque before projection, N m.
+    rcond : float
+        Relative singular-value threshold of J's rank.
+    svd : tuple (U, s, Vt), optional
+        The thin SVD of J if already computed.
     """
-    L = np.linalg.cholesky(M)
-    Jw = np.linalg.solve(L, J.T).T                           # J L^-T
-    _, s, Vt = np.linalg.svd(Jw, full_matrices=False)
-    Vr = Vt[s > rcond * s[0]]
-    x = np.linalg.solve(L, tau_n)                            # L^-1 tau_N
-    return L @ (x - Vr.T @ (Vr @ x))
+    _, s, Vt = thin_svd(J) if svd is None else svd
+    return _dynamic_null_space(M, Vt, s, tau_n, None, rcond)
+
+
+def _dynamic_null_space(M, Vt, s, tau_n, accel_n, rcond=1e-10):
+    """tau_N - V_r W^-1 V_r^T M^-1 tau_N of :func:`dynamic_null_space_torque` from J's
+    ``Vt`` and ``s``; ``accel_n`` = M^-1 tau_N when known (tau_N = M u), else None."""
+    s_max, s_min = float(s[0]), float(s[-1])
+    Vr = Vt if s_min > rcond * s_max else Vt[s > rcond * s_max]
+    if Vr.shape[0] == 0:                                       # J = 0: nothing to project
+        return np.array(tau_n, dtype=float)
+    L, info = _lapack.dpotrf(M, lower=1)
+    if info != 0:
+        np.linalg.cholesky(M)                     # raises LinAlgError: not positive definite
+        raise np.linalg.LinAlgError(f'M: Cholesky factorisation failed (LAPACK info {info})')
+    if accel_n is None:                                        # M^-1 [V_r, tau_N]
+        X, info = _lapack.dpotrs(L, np.vstack((Vr, tau_n)).T, lower=1)
+        G = np.dot(Vr, X)                                      # [W, V_r^T M^-1 tau_N]
+        W, z = G[:, :-1], G[:, -1]
+    else:
+        X, info = _lapack.dpotrs(L, Vr.T, lower=1)             # M^-1 V_r
+        W, z = np.dot(Vr, X), np.dot(Vr, accel_n)
+    _, y, info2 = _lapack.dposv(W, z, lower=1)
+    if info or info2:
+        raise np.linalg.LinAlgError(f'W = V_r^T M^-1 V_r is not positive definite (LAPACK '
+                                    f'info {info}, {info2})')
+    return tau_n - np.dot(y, Vr)
 
 
 # ------------------------------------------------------------------------------------------
@@ -236,16 +332,35 @@ def dynamic_null_space_torque(J, M, tau_n, rcond=1e-10):
 @dataclass(frozen=True)
 class CartesianReference:
     """Reference pose T (4x4, base frame), twist [v; w] (m/s, rad/s) and its rate (m/s^2,
-    rad/s^2) at one instant."""
+    rad/s^2) at one instant.
+
+    Checked when built (T a homogeneous transform to 1e-6, twist and rate six finite
+    numbers each), so a control tick can trust it.
+    """
 
     T: np.ndarray
     twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
     accel: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
+    def __post_init__(self):
+        T = rotations.validate_transform(self.T, tol=1e-6, name='T')
+        object.__setattr__(self, 'T', np.array(T, dtype=float, copy=None))
+        for name in ('twist', 'accel'):
+            object.__setattr__(self, name, _vec_checked(name, getattr(self, name), 6))
+
     @classmethod
     def hold(cls, T):
         """Stand still at pose T."""
         return cls(np.array(T, dtype=float), np.zeros(6), np.zeros(6))
+
+
+def _reference(T, twist, accel):
+    """A :class:`CartesianReference` of arrays made (and checked) by this module."""
+    ref = object.__new__(CartesianReference)
+    object.__setattr__(ref, 'T', T)
+    object.__setattr__(ref, 'twist', twist)
+    object.__setattr__(ref, 'accel', accel)
+    return ref
 
 
 class EndpointTrajectory:
@@ -258,6 +373,10 @@ class EndpointTrajectory:
     linear interpolations (without given twists the twist is the slope of the
     interpolation). Before the first point the
     trajectory holds it; after the last one it holds the last pose at rest.
+
+    What a sample needs per segment (orientations, the segment's rotation vector, the SLERP
+    angle) is computed once here, vectorised over the points; :meth:`sample` is scalar
+    arithmetic on it.
 
     Parameters
     ----------
@@ -291,8 +410,28 @@ class EndpointTrajectory:
         self.has_twists = twists is not None
         self.twists = self._rows('twists', twists, n)
         self.accels = self._rows('accels', accels, n)
+        # per point: the pose (rotation from the quaternion); per segment: the rotation
+        # vector of R_{k+1} R_k^T (Hermite) and the short-way SLERP quaternions and angle
+        R = rotations.quat_to_matrix(self.quat)                      # (n, 3, 3)
+        self._poses = np.zeros((n, 4, 4))
+        self._poses[:, :3, :3] = R
+        self._poses[:, :3, 3] = self.p
+        self._poses[:, 3, 3] = 1.0
+        phi = rotations.rotation_vector(R[1:] @ np.swapaxes(R[:-1], -1, -2)) if n > 1 \
+            else np.zeros((0, 3))
         if not self.has_twists:
-            self.twists = self._slopes()
+            self.twists = self._slopes(phi)
+        self._rates = np.hstack([self.twists, self.accels])           # (n, 12)
+        self._t = t.tolist()
+        self._pl = self.p.tolist()
+        self._twl = self.twists.tolist()
+        self._Rl = R.reshape(n, 9).tolist()
+        self._phil = phi.tolist()
+        qa, qb = self.quat[:-1], self.quat[1:].copy()
+        qb[np.einsum('ij,ij->i', qa, qb) < 0.0] *= -1.0                  # the short way
+        self._qa, self._qb = qa.tolist(), qb.tolist()
+        self._theta = (2.0 * np.arctan2(np.linalg.norm(qa - qb, axis=1),
+                                        np.linalg.norm(qa + qb, axis=1))).tolist()
 
     @staticmethod
     def _rows(name, value, n):
@@ -303,16 +442,13 @@ class EndpointTrajectory:
             raise DimensionError(f'{name} has shape {arr.shape}; expected ({n}, 6)')
         return arr.copy()
 
-    def _slopes(self):
+    def _slopes(self, phi):
         """Piecewise-constant twists of the linear/SLERP interpolation (segment k's slope on
-        point k; the last point at rest)."""
+        point k; the last point at rest); ``phi`` (N-1, 3) the segments' rotation vectors."""
         tw = np.zeros((self.times.size, 6))
-        for k in range(self.times.size - 1):
-            dt = self.times[k + 1] - self.times[k]
-            R0 = rotations.quat_to_matrix(self.quat[k])
-            R1 = rotations.quat_to_matrix(self.quat[k + 1])
-            tw[k, :3] = (self.p[k + 1] - self.p[k]) / dt
-            tw[k, 3:] = rotations.rotation_vector(R1 @ R0.T) / dt
+        dt = np.diff(self.times)[:, None]
+        tw[:-1, :3] = (self.p[1:] - self.p[:-1]) / dt
+        tw[:-1, 3:] = phi / dt
         return tw
 
     @property
@@ -322,46 +458,90 @@ class EndpointTrajectory:
     def sample(self, t):
         """:class:`CartesianReference` at ``t`` s from the trajectory start."""
         t = float(t)
-        ts = self.times
-        if t <= ts[0] or ts.size == 1:
-            k = 0 if t <= ts[0] else ts.size - 1
-            T = rotations.make_transform(rotations.quat_to_matrix(self.quat[k]), self.p[k])
+        ts = self._t
+        if t <= ts[0] or len(ts) == 1:
+            k = 0 if t <= ts[0] else len(ts) - 1
             at_rest = t >= ts[-1] or k == 0 and t < ts[0]
             if at_rest:
-                return CartesianReference.hold(T)
-            return CartesianReference(T, self.twists[k].copy(), self.accels[k].copy())
+                return _reference(self._poses[k].copy(), np.zeros(6), np.zeros(6))
+            return _reference(self._poses[k].copy(), self.twists[k].copy(),
+                              self.accels[k].copy())
         if t >= ts[-1]:
-            T = rotations.make_transform(rotations.quat_to_matrix(self.quat[-1]), self.p[-1])
-            return CartesianReference.hold(T)
-        k = int(np.searchsorted(ts, t, side='right')) - 1
+            return _reference(self._poses[-1].copy(), np.zeros(6), np.zeros(6))
+        k = bisect_right(ts, t) - 1
         h = ts[k + 1] - ts[k]
         s = (t - ts[k]) / h
-        p0, p1 = self.p[k], self.p[k + 1]
+        p0x, p0y, p0z = self._pl[k]
+        p1x, p1y, p1z = self._pl[k + 1]
         if self.has_twists:
-            v0, v1 = self.twists[k, :3], self.twists[k + 1, :3]
+            v0x, v0y, v0z, w0x, w0y, w0z = self._twl[k]
+            v1x, v1y, v1z, w1x, w1y, w1z = self._twl[k + 1]
             h00, h10, h01, h11 = (2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s,
                                   -2 * s**3 + 3 * s**2, s**3 - s**2)
-            p = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
-        else:
-            p = p0 + s * (p1 - p0)
-        if self.has_twists:
+            a, b = h10 * h, h11 * h
+            px = h00 * p0x + a * v0x + h01 * p1x + b * v1x
+            py = h00 * p0y + a * v0y + h01 * p1y + b * v1y
+            pz = h00 * p0z + a * v0z + h01 * p1z + b * v1z
             # the rotation vector from point k, a cubic Hermite with the angular velocities
             # as end slopes (world-frame w = d(phi)/dt to first order in phi)
-            R0 = rotations.quat_to_matrix(self.quat[k])
-            R1 = rotations.quat_to_matrix(self.quat[k + 1])
-            phi1 = rotations.rotation_vector(R1 @ R0.T)
-            w0, w1 = self.twists[k, 3:], self.twists[k + 1, 3:]
-            phi = h10 * h * w0 + h01 * phi1 + h11 * h * w1
-            R = rotations.rotation_from_vector(phi) @ R0
+            f1x, f1y, f1z = self._phil[k]
+            R = _mm(_rotation_from_vector(a * w0x + h01 * f1x + b * w1x,
+                                          a * w0y + h01 * f1y + b * w1y,
+                                          a * w0z + h01 * f1z + b * w1z), self._Rl[k])
         else:
-            R = rotations.quat_to_matrix(rotations.slerp(self.quat[k], self.quat[k + 1], s))
-        T = rotations.make_transform(R, p)
-        if self.has_twists:
-            twist = (1 - s) * self.twists[k] + s * self.twists[k + 1]
-        else:
-            twist = self.twists[k].copy()
+            px, py, pz = p0x + s * (p1x - p0x), p0y + s * (p1y - p0y), p0z + s * (p1z - p0z)
+            R = _slerp_matrix(self._qa[k], self._qb[k], self._theta[k], s)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+        T = np.array([[r00, r01, r02, px], [r10, r11, r12, py], [r20, r21, r22, pz],
+                      [0.0, 0.0, 0.0, 1.0]])
+        if self.has_twists:                    # twist and rate interpolated in one go
+            rates = (1 - s) * self._rates[k] + s * self._rates[k + 1]
+            return _reference(T, rates[:6], rates[6:])
         accel = (1 - s) * self.accels[k] + s * self.accels[k + 1]
-        return CartesianReference(T, twist, accel)
+        return _reference(T, self.twists[k].copy(), accel)
+
+
+def _mm(A, B):
+    """Product of two row-major flat 3x3 (lists of floats)."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = A
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = B
+    return [a0 * b0 + a1 * b3 + a2 * b6, a0 * b1 + a1 * b4 + a2 * b7, a0 * b2 + a1 * b5 + a2 * b8,
+            a3 * b0 + a4 * b3 + a5 * b6, a3 * b1 + a4 * b4 + a5 * b7, a3 * b2 + a4 * b5 + a5 * b8,
+            a6 * b0 + a7 * b3 + a8 * b6, a6 * b1 + a7 * b4 + a8 * b7, a6 * b2 + a7 * b5 + a8 * b8]
+
+
+def _rotation_from_vector(x, y, z):
+    """Row-major flat rotation of the rotation vector (x, y, z), rad: Rodrigues (1.1.4) in
+    the sinc form of :func:`robolab_ros.rotations.rotation_from_vector`."""
+    t = math.sqrt(x * x + y * y + z * z)
+    if t > 0.0:
+        a = math.sin(t) / t                                        # sin t / t
+        b = 0.5 * (math.sin(0.5 * t) / (0.5 * t)) ** 2             # (1 - cos t) / t^2
+    else:
+        a, b = 1.0, 0.5
+    xy, xz, yz = b * x * y, b * x * z, b * y * z
+    return [1.0 - b * (y * y + z * z), xy - a * z, xz + a * y,
+            xy + a * z, 1.0 - b * (x * x + z * z), yz - a * x,
+            xz - a * y, yz + a * x, 1.0 - b * (x * x + y * y)]
+
+
+def _slerp_matrix(qa, qb, theta, s):
+    """Row-major flat rotation of the SLERP (8.27) from unit ``qa`` to ``qb`` (already the
+    short way, angle ``theta`` between them) at ``s``: :func:`robolab_ros.rotations.slerp`
+    then :func:`robolab_ros.rotations.quat_to_matrix`."""
+    a0, a1, a2, a3 = qa
+    b0, b1, b2, b3 = qb
+    if theta < rotations.SLERP_EPS:
+        ca, cb = 1.0 - s, s
+    else:
+        st = math.sin(theta)
+        ca, cb = math.sin((1.0 - s) * theta) / st, math.sin(s * theta) / st
+    w, x, y, z = ca * a0 + cb * b0, ca * a1 + cb * b1, ca * a2 + cb * b2, ca * a3 + cb * b3
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]
 
 
 class TimedTrajectory:
@@ -534,7 +714,7 @@ class EndpointControlParams:
         return '3.6' if torque else '3.7'
 
 
-@dataclass
+@dataclass(slots=True)
 class EndpointCommand:
     """One tick of :class:`EndpointController`.
 
@@ -585,6 +765,20 @@ class EndpointController:
         self.params = params
         self.n = n
         self._S = params.force_axes.astype(float)
+        # what every tick uses, worked out once
+        law = params.law
+        self._law = law
+        self._force = law in ('3.6', '3.7')
+        self._full = law in ('3.5', '3.6') and params.dynamics == 'full'
+        self._axes = params.force_axes.copy()
+        self._band = 0.8 * params.max_joint_velocity
+        self._neg_band = -self._band
+        lo, hi = model.lower, model.upper
+        span = hi - lo
+        # -dH/dq of joint_limit_cost, scaled so that the joint of the smallest range moves
+        # at unit gain: g_i = (qbar_i - q_i) (span_min / span_i)^2
+        self._mid = 0.5 * (lo + hi)
+        self._limit_weight = (span.min() / span) ** 2
         self.reset()
 
     def reset(self):
@@ -595,25 +789,25 @@ class EndpointController:
     # -- measurement --------------------------------------------------------------------
     def measure(self, q, qd):
         """Measured pose T (FK, (3.7)), Jacobian J and twist J qd at (q, qd)."""
-        T = self.model.fk(q)
-        J = self.model.jacobian(q)
+        T, J = self.model.endpoint_state(q)
         return T, J, J @ qd
 
     # -- secondary task ---------------------------------------------------------------------
     def null_space_direction(self, q):
         """g(q) of the selected null-space task (rad-like joint vector; zeros for 'none')."""
-        p = self.params
-        task = p.null_space_task
+        q = _vec('q', q, self.n)
+        J = self.model.endpoint_state(q)[1] if \
+            self.params.null_space_task == 'manipulability' else None
+        return self._null_space_direction(q, J, None)
+
+    def _null_space_direction(self, q, J, svd):
+        task = self.params.null_space_task
         if task == 'posture':
-            return p.posture - q
+            return self.params.posture - q
         if task == 'joint_limits':
-            lo, hi = self.model.lower, self.model.upper
-            span = hi - lo
-            # -dH/dq of joint_limit_cost, scaled so that the joint of the smallest range
-            # moves at unit gain: g_i = (qbar_i - q_i) (span_min / span_i)^2
-            return joint_limit_avoidance_velocity(q, lo, hi) * self.n * span.min() ** 2
-        if task == 'manipulability':
-            return manipulability_gradient(self.model.jacobian, q)
+            return (self._mid - q) * self._limit_weight
+        if task == 'manipulability':                      # dw/dq in closed form
+            return manipulability_gradient_serial(J, svd)
         return np.zeros(self.n)
 
     # -- the tick -----------------------------------------------------------------------
@@ -639,37 +833,47 @@ class EndpointController:
         -------
         EndpointCommand
         """
-        q = _vec('q', q, self.n)
-        qd = _vec('qd', qd, self.n)
+        n = self.n
+        q = _vec('q', q, n)
+        qd = _vec('qd', qd, n)
         dt = float(dt)
-        if not (np.isfinite(dt) and dt > 0):
+        if not (0.0 < dt < math.inf):
             raise InputError(f'dt must be a finite number > 0 s; got {dt}')
-        T, J, twist = self.measure(q, qd)
-        e, _ = pose_error(reference.T, T)
-        p = self.params
-        law = p.law
+        if self._full:                      # q, qd checked: the model's unchecked forms
+            T, J, jdq = self.model._endpoint_state(q, qd)
+        else:
+            (T, J), jdq = self.model._endpoint_state(q, None), None
+        twist = np.dot(J, qd)
+        e = _pose_error_vector(reference.T, T)
+        law = self._law
         if law is None:
             return EndpointCommand(None, T, twist, e)
-        F_r = np.zeros(6) if wrench_ref is None else _vec('wrench_ref', wrench_ref, 6)
-        F_m = np.zeros(6) if wrench_meas is None else _vec('wrench_meas', wrench_meas, 6)
-        svd = np.linalg.svd(J, full_matrices=False)
-        if law in ('3.4', '3.7'):
-            return self._velocity_law(law, q, dt, reference, T, J, svd, twist, e, F_r, F_m)
-        return self._torque_law(law, q, qd, reference, T, J, svd, twist, e, F_r, F_m)
+        F_r = wrench_ref if wrench_ref is None else _vec('wrench_ref', wrench_ref, 6)
+        F_m = wrench_meas if wrench_meas is None else _vec('wrench_meas', wrench_meas, 6)
+        if law == '3.4' or law == '3.7':
+            return self._velocity_law(law, q, dt, reference, T, J, twist, e, F_r, F_m)
+        return self._torque_law(law, q, qd, reference, T, J, jdq, twist, e, F_r, F_m)
 
-    def _velocity_law(self, law, q, dt, ref, T, J, svd, twist, e, F_r, F_m):
+    def _force_error(self, F_r, F_m):
+        """F_r - F_m, with None for a zero wrench."""
+        if F_m is None:
+            return np.zeros(6) if F_r is None else F_r
+        return -F_m if F_r is None else F_r - F_m
+
+    def _velocity_law(self, law, q, dt, ref, T, J, twist, e, F_r, F_m):
         p = self.params
         limited = []
         xdot = ref.twist + p.kp * e                           # (3.8), tracking form
-        if law == '3.7':
-            S = self._S
-            xdot = S * (p.force_gain * (F_r - F_m)) + (1 - S) * xdot   # (3.16) corrected
-        xdot, hit = limit_twist(xdot, p.max_linear_speed, p.max_angular_speed)
-        if hit:
+        if law == '3.7':                                      # (3.16) corrected
+            xdot = np.where(self._axes, p.force_gain * self._force_error(F_r, F_m), xdot)
+        scale = _norm_scales(xdot, p.max_linear_speed, p.max_angular_speed)
+        if scale is not None:
+            xdot = xdot * scale
             limited.append('task_velocity')
+        svd = thin_svd(J)
         qdot_n = None
         if p.null_space_task != 'none':
-            qdot_n = p.null_space_gain * self.null_space_direction(q)
+            qdot_n = p.null_space_gain * self._null_space_direction(q, J, svd)
         qdot, lam, smin = dls_with_null_space(J, xdot, qdot_n, p.dls, svd)   # (4.15), (5.1)
         qdot, scale = scale_to_joint_limits(qdot, p.max_joint_velocity)
         if scale < 1.0:
@@ -687,51 +891,62 @@ class EndpointController:
             self.q_command = q.copy()
         qc = self.q_command + qdot * min(dt, p.max_tick)
         lead = p.max_command_lead
-        clipped = np.clip(qc, q - lead, q + lead)
-        if np.any(clipped != qc):
+        clipped = np.minimum(np.maximum(qc, q - lead), q + lead)      # np.clip, cheaper
+        if (clipped != qc).any():
             limited.append('command_lead')
-        qc = np.clip(clipped, self.model.lower, self.model.upper)
+        qc = np.minimum(np.maximum(clipped, self.model.lower), self.model.upper)
         self.q_command = qc
         return EndpointCommand(qc.copy(), T, twist, e, lam, smin, tuple(limited))
 
-    def _torque_law(self, law, q, qd, ref, T, J, svd, twist, e, F_r, F_m):
+    def _torque_law(self, law, q, qd, ref, T, J, jdq, twist, e, F_r, F_m):
         p = self.params
         limited = []
         F = p.stiffness * e - p.damping * (twist - ref.twist)            # (6.7), tracking
         if law == '3.6':
-            S = self._S
-            F_force = F_r + p.force_gain * (F_r - F_m) - p.force_damping * twist   # (3.13)
-            F = S * F_force + (1 - S) * F
-        f, a = limit_norm(F[:3], p.max_force)
-        m, b = limit_norm(F[3:], p.max_torque)
-        if a or b:
+            F_r6 = np.zeros(6) if F_r is None else F_r
+            F_force = F_r6 + p.force_gain * self._force_error(F_r, F_m) \
+                - p.force_damping * twist                                  # (3.13)
+            F = np.where(self._axes, F_force, F)
+        scale = _norm_scales(F, p.max_force, p.max_torque)
+        if scale is not None:
+            F = F * scale
             limited.append('task_force')
-        F = np.concatenate([f, m])
-        tau = J.T @ F + self.dynamics_torque(q, qd, J, ref, svd)         # (6.6)
-        M = self.model.mass_matrix(q)
-        tau_n = M @ (p.null_space_stiffness * self.null_space_direction(q)
-                     - p.null_space_damping * qd)
-        tau = tau + dynamic_null_space_torque(J, M, tau_n)               # (6.12)
-        band = 0.8 * p.max_joint_velocity
-        over = qd - np.clip(qd, -band, band)
-        if np.any(over):
-            tau = tau - M @ (p.speed_limit_damping * over)
-            limited.append('joint_velocity')
+        svd = thin_svd(J)                   # DLS of the reference acceleration, rank of J
         smin = float(svd[1][-1])
+        tau = np.dot(F, J)                                                 # J^T F
+        if p.dynamics != 'none':
+            tau = tau + self._dynamics_torque(q, qd, J, ref, svd, jdq)  # (6.6)
+        M = self.model._mass_matrix(q)
+        # tau_N = M u, u = K_N g(q) - D_N qd, and its dynamic null-space part (6.12)
+        if p.null_space_task == 'none':
+            u = -p.null_space_damping * qd
+        else:
+            u = p.null_space_stiffness * self._null_space_direction(q, J, svd) \
+                - p.null_space_damping * qd
+        tau = tau + _dynamic_null_space(M, svd[2], svd[1], np.dot(M, u), u)
+        if (np.abs(qd) > self._band).any():
+            over = qd - np.minimum(np.maximum(qd, self._neg_band), self._band)
+            tau = tau - np.dot(M, p.speed_limit_damping * over)
+            limited.append('joint_velocity')
         return EndpointCommand(tau, T, twist, e, adaptive_damping(smin, p.dls), smin,
                                tuple(limited))
 
     def dynamics_torque(self, q, qd, J, ref, svd=None):
         """tau_dyn of (6.6) for the configured ``dynamics``, N m."""
-        mode = self.params.dynamics
-        if mode == 'none':
+        q, qd = _vec('q', q, self.n), _vec('qd', qd, self.n)
+        if self.params.dynamics == 'none':
             return np.zeros(self.n)
-        if mode == 'gravity':
-            return self.model.gravity(q)
+        jdq = self.jdot_qdot(q, qd) if self.params.dynamics == 'full' else None
+        return self._dynamics_torque(q, qd, J, ref, svd, jdq)
+
+    def _dynamics_torque(self, q, qd, J, ref, svd, jdq):
+        m = self.model                              # q, qd checked: pinocchio directly
+        if self.params.dynamics == 'gravity':
+            return pin.computeGeneralizedGravity(m.model, m.data, q).copy()
         # Jdot qd of the measured motion, null-space part included (0.05 mm RMS on a 0.2 m/s
         # line against 0.34 mm with the reference's J^+ xd_r alone)
-        qdd = dls_acceleration(J, ref.accel - self.jdot_qdot(q, qd), self.params.dls, svd)
-        return self.model.rnea(q, qd, qdd)                   # M qdd_r + C qd + G
+        qdd = dls_acceleration(J, ref.accel - jdq, self.params.dls, svd)
+        return pin.rnea(m.model, m.data, q, qd, qdd).copy()        # M qdd_r + C qd + G
 
     def jdot_qdot(self, q, qd):
         """Jdot qd of the endpoint (the twist rate at zero joint acceleration), (6,)."""
@@ -751,8 +966,17 @@ def _mat(name, value, shape):
     return arr
 
 
-def _vec(name, value, n):
+def _vec_checked(name, value, n):
     arr = check_finite(name, value)
     if arr.shape != (n,):
         raise DimensionError(f'{name} has shape {arr.shape}; expected ({n},)')
     return arr
+
+
+def _vec(name, value, n):
+    """``value`` as a finite float (n,) array: the per-tick screen (shape and a finite sum:
+    NaN and inf propagate into it), the full check and its message when it trips."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (n,) and math.isfinite(sum(arr.tolist())):
+        return arr
+    return _vec_checked(name, value, n)

@@ -18,9 +18,19 @@ method                  what                                      notes' equatio
 ``aba``                 qdd = M^-1 (tau - C qd - G) (forward)     (6.8)
 ======================  ========================================  ================
 
+:meth:`endpoint_state` is the per-tick form of a controller: T_base_tip, J and Jdot qd from one
+kinematics pass (``forwardKinematics`` with ``qdd = 0``, ``computeJointJacobians``), instead of
+one pass per quantity.
+
+Validation is cheap on the per-tick path (a float array of the right length whose sum is finite
+passes at once; anything else gets the full check and a message naming the argument), so the
+methods can be called from a control loop.
+
 The base frame is the URDF's root link (pinocchio's ``universe``); gravity is (0, 0, -9.81)
 m/s^2 in it. The URDF base is fixed (pinocchio's default for ``buildModelFromUrdf``).
 """
+
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -99,6 +109,9 @@ class RobotModel:
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)
         self.effort_limit = np.array(model.effortLimit, dtype=float)
         self._lower_idx = np.tril_indices(self.nq, -1)
+        self._shape = (self.nq,)
+        self._zeros = np.zeros(self.nq)
+        self._crba_full = self._crba_fills_both_triangles()
         self._frame_ids = {}
         self._joint_frame_ids = [model.getFrameId(n, pin.FrameType.JOINT)
                                  for n in self.joint_names]
@@ -143,17 +156,32 @@ class RobotModel:
             return model
         return pin.buildReducedModel(model, lock, pin.neutral(model))
 
+    def _crba_fills_both_triangles(self):
+        """True when this pinocchio's ``crba`` returns the whole symmetric M as a new array
+        (pinocchio 4 does; older versions fill the upper triangle only), probed once at a
+        configuration inside the limits."""
+        lo = np.where(np.isfinite(self.lower), self.lower, -1.0)
+        hi = np.where(np.isfinite(self.upper), self.upper, 1.0)
+        q = lo + (hi - lo) * np.linspace(0.3, 0.7, self.nq)
+        M = pin.crba(self.model, self.data, q)
+        fresh = not np.shares_memory(M, pin.crba(self.model, self.data, q))
+        return bool(fresh and np.array_equal(M, M.T))
+
     # -- validation --------------------------------------------------------------------
     def _vec(self, name, value, n=None):
         """``value`` as a float vector of length ``n`` (default nq), finite, or raise."""
-        n = self.nq if n is None else n
         arr = np.asarray(value, dtype=float)
+        # the per-tick path: the right shape and a finite sum (NaN and inf propagate into
+        # it; a finite array whose sum overflows takes the full check below)
+        if arr.shape == (self._shape if n is None else (n,)) and \
+                math.isfinite(sum(arr.tolist())):
+            return arr
+        n = self.nq if n is None else n
         if arr.shape != (n,):
             got = arr.shape[0] if arr.ndim == 1 else f'shape {arr.shape}'
             raise DimensionError(f'{name} has length {got}; expected {n} '
                                  f'(joints {list(self.joint_names)})')
-        # one dot product is a cheap finiteness screen (NaN/inf propagate); confirm if it trips
-        if not np.isfinite(arr @ arr) and not np.all(np.isfinite(arr)):
+        if not np.all(np.isfinite(arr)):
             raise InputError(f'{name} must be finite; got {arr.tolist()}')
         return arr
 
@@ -181,6 +209,42 @@ class RobotModel:
         q = self._vec('q', q)
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.tip_frame_id).homogeneous
+
+    def endpoint_state(self, q, qd=None):
+        """T_base_tip (4x4), the endpoint Jacobian J (6 x nq) and, with ``qd``, Jdot qd (6,),
+        from one kinematics pass: what a control tick needs, (7.7), (4.6), (7.12).
+
+        J is :meth:`jacobian`'s (rows [v; w], LOCAL_WORLD_ALIGNED). ``Jdot qd`` is the
+        classical acceleration [a; alpha] of the endpoint at zero joint acceleration (base
+        frame axes, m/s^2 and rad/s^2), the drift term of xdd = J qdd + Jdot qd.
+
+        Parameters
+        ----------
+        q : array_like (nq,)
+            Joint positions, rad (revolute) or m (prismatic).
+        qd : array_like (nq,), optional
+            Joint velocities, rad/s.
+
+        Returns
+        -------
+        (T, J) without ``qd``, (T, J, jdot_qd) with it.
+        """
+        q = self._vec('q', q)
+        return self._endpoint_state(q, None if qd is None else self._vec('qd', qd))
+
+    def _endpoint_state(self, q, qd):
+        """:meth:`endpoint_state` of checked ``q``, ``qd`` (a controller's tick checks them
+        once)."""
+        model, data, fid = self.model, self.data, self.tip_frame_id
+        if qd is None:
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            return data.oMf[fid].homogeneous, J                  # oMf[fid] set by the call
+        pin.forwardKinematics(model, data, q, qd, self._zeros)
+        pin.computeJointJacobians(model, data)                   # on the placements above
+        T = pin.updateFramePlacement(model, data, fid).homogeneous
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        return T, J, acc.vector.copy()       # a copy while acc lives (eigenpy storage)
 
     def frame_pose(self, q, frame_name):
         """Pose ``T_base_frame`` (4x4, m) of any frame of the model (a link or joint name)."""
@@ -221,9 +285,14 @@ class RobotModel:
     # -- dynamics (6.5), (6.8) ---------------------------------------------------------
     def mass_matrix(self, q):
         """Joint-space inertia M(q), nq x nq, kg m^2 (CRBA), symmetric positive definite."""
-        q = self._vec('q', q)
-        M = np.array(pin.crba(self.model, self.data, q))  # upper triangle filled
-        M[self._lower_idx] = M.T[self._lower_idx]
+        return self._mass_matrix(self._vec('q', q))
+
+    def _mass_matrix(self, q):
+        """:meth:`mass_matrix` of a checked ``q``."""
+        M = pin.crba(self.model, self.data, q)
+        if not self._crba_full:                  # upper triangle filled only, or data.M
+            M = np.array(M)
+            M[self._lower_idx] = M.T[self._lower_idx]
         return M
 
     def gravity(self, q):

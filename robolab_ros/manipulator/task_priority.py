@@ -7,13 +7,14 @@
 is solved in the null space of levels 1..k-1, so it never disturbs them. Secondary tasks that
 produce qdot_N: joint-limit avoidance (gradient of a distance-to-centre cost), the elbow as a
 secondary endpoint through its own Jacobian (the notes' example after (5.1)), and the
-manipulability gradient.
+manipulability gradient (by central differences of any Jacobian function, or in closed form
+from one Jacobian of a serial chain: :func:`manipulability_gradient_serial`).
 """
 
 import numpy as np
 
 from robolab_ros.errors import DimensionError, InputError, check_finite
-from robolab_ros.manipulator.inverses import dls_inverse, pseudo_inverse
+from robolab_ros.manipulator.inverses import dls_inverse, pseudo_inverse, thin_svd
 
 
 def null_space_projector(J, J_pinv=None):
@@ -157,6 +158,68 @@ def manipulability_gradient(jacobian_fn, q, h=1e-6):
         e[i] = h
         grad[i] = (w(q + e) - w(q - e)) / (2 * h)
     return grad
+
+
+# Levi-Civita symbol as a (3, 9) matrix: (a x b)_k = sum_lm eps_klm a_l b_m
+_LEVI = np.zeros((3, 9))
+for _k, _l, _m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI[_k, 3 * _l + _m] = 1.0
+    _LEVI[_k, 3 * _m + _l] = -1.0
+
+
+def _cross_columns(a, b):
+    """Column-wise cross products of two (3, k) arrays, (3, k)."""
+    return _LEVI @ (a[:, None, :] * b[None, :, :]).reshape(9, -1)
+
+
+def manipulability_gradient_serial(J, svd=None):
+    """dw/dq of Yoshikawa's w(q) = sqrt(det(J J^T)) in closed form, (n,).
+
+    For the Jacobian J (6 x n, rows [v; w], base-frame axes: pinocchio's LOCAL_WORLD_ALIGNED)
+    of a point of a serial chain of revolute or prismatic joints, the gradient
+    :func:`manipulability_gradient` approximates by 2n Jacobian evaluations. A column
+    J_j = [v_j; w_j] changes with q_i as dJ_j/dq_i = [w_i x v_j; w_i x w_j] for i < j and
+    [w_j x v_i; 0] for i >= j (the joints beyond j move the point, not the axis), and Jacobi's
+    formula gives dw/dq_i = w tr(J^+ dJ/dq_i) with w J^+T = U diag(w / sigma) V^T from the SVD
+    of J (finite at a singularity). Summed over the columns:
+
+        dw/dq_i = w_i . sum_{j > i} (v_j x a_j + w_j x alpha_j) + v_i . sum_{j <= i} a_j x w_j
+
+    with [a_j; alpha_j] the columns of w J^+T.
+
+    Parameters
+    ----------
+    J : ndarray (6, n)
+        Point Jacobian [v; w] (m/s and rad/s per joint velocity), base-frame axes.
+    svd : tuple (U, s, Vt), optional
+        The thin SVD of J if already computed.
+
+    Examples
+    --------
+    A point 1 m from a single revolute z axis has w = 1 for every q: no gradient.
+
+    >>> J = np.array([[0.0], [1.0], [0.0], [0.0], [0.0], [1.0]])
+    >>> manipulability_gradient_serial(J).tolist()
+    [0.0]
+    """
+    U, s, Vt = thin_svd(J) if svd is None else svd
+    n = J.shape[1]
+    sv = s.tolist()
+    if sv[-1] > 0.0:
+        w = 1.0
+        for x in sv:
+            w *= x
+        ws = w / s                                     # prod_{l != k} s_l
+    else:
+        ws = np.array([float(np.prod(sv[:k] + sv[k + 1:])) for k in range(len(sv))])
+    A = (U * ws) @ Vt                                  # w (J J^T)^-1 J = w J^+T, (6, n)
+    Jv, Jw, Av = J[:3], J[3:], A[:3]
+    X = _cross_columns(np.concatenate((Jv, Jw, Av), axis=1),
+                       np.concatenate((Av, A[3:], Jw), axis=1))
+    # cumulative sums over j of P_j = v_j x a_j + w_j x alpha_j and Q_j = a_j x w_j
+    C = np.cumsum(np.concatenate((X[:, :n] + X[:, n:2 * n], X[:, 2 * n:])), axis=1)
+    S = np.concatenate((C[3:], C[:3, -1:] - C[:3]))  # [sum_{j<=i} Q_j; sum_{j>i} P_j]
+    return (J * S).sum(axis=0)
 
 
 def _vec(name, value, n):
