@@ -12,6 +12,7 @@ import importlib
 import os
 import sys
 
+from robolab_ros.dds import apply_profile
 from robolab_ros.launch import GRAPHS
 from robolab_ros.nodes.registry import NODES, PLANNED_NODES
 
@@ -43,6 +44,7 @@ def run(argv):
         return _error(f'unknown node {name!r}{extra}; valid nodes: {", ".join(NODES)}')
     module, func = NODES[name].split(':')
     os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')  # before numpy loads (DESIGN.md)
+    apply_profile()  # the fast-discovery Fast DDS profile, before the node's participant
     sys.argv = [name] + rest
     return getattr(importlib.import_module(module), func)()
 

@@ -1,0 +1,171 @@
+"""DDS discovery: from a new subscriber's node creation to its first message (issue 12).
+
+A publisher process sends a 7-joint JointState at 500 Hz (as the plant sends
+``/joint_states``); then, 20 times, a new subscriber process creates its node, subscribes and
+takes the time to its first message (``test/discovery_probe.py``). Separate processes, each
+configuration on its own ROS domain, under both ``ROS_AUTOMATIC_DISCOVERY_RANGE`` values and
+three participant set-ups:
+
+- Fast DDS defaults (no profile file);
+- faster initial announcements only (10 x 50 ms), the tweak tried first (DESIGN.md);
+- the project's profile, ``config/fastdds_discovery.xml`` (what the launcher, ``robolab run``
+  and the bag tools apply by default, :mod:`robolab_ros.dds`).
+
+"crowd" is the number of other participants (idle nodes) on the domain, started before the
+publisher: a graph has 5-8 processes, so the publisher and the new subscriber do not get the
+first participant slots. "set-up" is the subscriber's own work from node creation until its
+subscription exists (rclpy creates parameter services, rosout and the time source; the type
+support loads): CPU-bound Python, slower on a loaded machine; "after set-up" is discovery and
+delivery.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.common import Table
+from robolab_ros import dds
+from robolab_ros.launch.domains import reserve_domain_id
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBE = ROOT / 'test' / 'discovery_probe.py'
+RANGES = ('SUBNET', 'LOCALHOST')
+TRIALS = 20
+CROWDS = (0, 6)
+SUB_TIMEOUT_S = 10.0
+
+ANNOUNCEMENTS_ONLY = """<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="announcements_only" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>50000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+
+
+def _env(domain, discovery_range, profile):
+    env = {k: v for k, v in os.environ.items() if k not in dds.PROFILE_ENV_VARS}
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range,
+               OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
+    if profile:
+        dds.set_profile(env, profile)
+    return env
+
+
+def _start(args, env):
+    return subprocess.Popen([sys.executable, str(PROBE), *args], env=env,
+                            start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def _stop(proc):
+    for sig in (signal.SIGINT, signal.SIGKILL):
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, sig)
+                proc.wait(5)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                continue
+    if proc.stdout:
+        proc.stdout.close()
+
+
+def _wait_ready(proc, timeout=30.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line or line.startswith('ready'):
+            return bool(line)
+    return False
+
+
+def measure(discovery_range, profile, trials=TRIALS, crowd=0, rate=500.0, gap=0.2):
+    """``trials`` new subscribers' timings (dicts of seconds, see ``discovery_probe.py``).
+
+    Parameters
+    ----------
+    discovery_range : {'SUBNET', 'LOCALHOST'}
+    profile : str or Path or None
+        Fast DDS XML profiles file every process uses; None = Fast DDS defaults.
+    crowd : int
+        Idle participants started on the domain before the publisher.
+    """
+    env = _env(reserve_domain_id(), discovery_range, profile)
+    procs = []
+    try:
+        for _ in range(crowd):
+            procs.append(_start(['idle'], env))
+            _wait_ready(procs[-1])
+        procs.append(_start(['pub', '/probe', '--rate', str(rate)], env))
+        _wait_ready(procs[-1])
+        time.sleep(1.0)
+        results = []
+        for _ in range(trials):
+            sub = subprocess.run([sys.executable, str(PROBE), 'sub', '/probe', '--timeout',
+                                  str(SUB_TIMEOUT_S)], env=env, capture_output=True, text=True,
+                                 timeout=SUB_TIMEOUT_S + 60)
+            lines = [ln for ln in sub.stdout.splitlines() if ln.startswith('{')]
+            results.append(json.loads(lines[-1]) if lines else
+                           {'delay': None, 'setup': None, 'after_setup': None})
+            time.sleep(gap)
+        return results
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+
+
+def percentiles_ms(values, qs=(50, 95, 100)):
+    """Percentiles (ms) of the values that are not None; nan when there are none."""
+    got = np.array([v for v in values if v is not None], dtype=float) * 1e3
+    if not len(got):
+        return [float('nan')] * len(qs)
+    return [float(np.percentile(got, q)) for q in qs]
+
+
+def run():
+    load = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        announcements = Path(tmp) / 'announcements_only.xml'
+        announcements.write_text(ANNOUNCEMENTS_ONLY)
+        profiles = (('Fast DDS defaults', None),
+                    ('initial announcements 10 x 50 ms', announcements),
+                    (f'config/{dds.PROFILE_NAME}', dds.profile_path()))
+        table = Table(f'DDS discovery: new subscriber node -> first message from a running '
+                      f'500 Hz publisher ({TRIALS} trials each, separate processes, load '
+                      f'average {load:.1f} at the start)',
+                      ['discovery range', 'profile', 'crowd', 'p50 ms', 'p95 ms', 'max ms',
+                       'set-up p50 ms', 'after set-up p95 ms', 'no message in 10 s'])
+        for discovery_range in RANGES:
+            for label, path in profiles:
+                for crowd in CROWDS:
+                    res = measure(discovery_range, path, crowd=crowd)
+                    p50, p95, worst = percentiles_ms([r['delay'] for r in res])
+                    setup = percentiles_ms([r['setup'] for r in res], (50,))[0]
+                    after = percentiles_ms([r['after_setup'] for r in res], (95,))[0]
+                    missed = sum(r['delay'] is None for r in res)
+                    table.rows.append([discovery_range, label, crowd, p50, p95, worst, setup,
+                                       after, missed])
+    return [table]
+
+
+if __name__ == '__main__':
+    for t in run():
+        print(t.render())
