@@ -77,6 +77,11 @@ def build_parser(prog='robolab bag'):
                      help='stamp messages with /clock time instead of the system clock')
     rec.add_argument('--include-hidden-topics', dest='include_hidden', action='store_true',
                      help='let --all / --regex record hidden topics (/_...) too')
+    rec.add_argument('--type', dest='types', action='append', default=[],
+                     metavar='TOPIC=TYPE[@QOS,...]',
+                     help='record TOPIC, subscribed at start (before it has a publisher) as '
+                          'pkg/msg/Type; QOS: reliable (default) or best_effort, volatile '
+                          '(default) or transient_local (repeatable)')
     rec.add_argument('-p', '--polling-interval', type=_positive_float, default=500.0,
                      metavar='MS', help='look for new topics every MS milliseconds (default '
                                         '500; rosbag2 uses 100)')
@@ -123,8 +128,9 @@ def main(argv=None, prog='robolab bag'):
 
 
 def _record(args):
-    from robolab_ros.bag.recorder import RecordOptions, record
+    from robolab_ros.bag.recorder import RecordOptions, record, typed_topics
 
+    types = typed_topics(args.types)  # a bad --type is an error before anything is created
     output = args.output or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
     return record(RecordOptions(output=output, topics=tuple(args.topics),
                                 all_topics=args.all_topics, regex=args.regex,
@@ -133,7 +139,8 @@ def _record(args):
                                 max_bag_duration=args.max_bag_duration,
                                 use_sim_time=args.use_sim_time,
                                 include_hidden=args.include_hidden,
-                                polling_interval=args.polling_interval / 1e3))
+                                polling_interval=args.polling_interval / 1e3,
+                                types=types))
 
 
 def _play(args):

@@ -6,7 +6,8 @@ durability replayed, so transient-local topics are latched again). Messages are 
 the CDR bytes stored in the bag (``Publisher.publish(bytes)`` publishes raw in rclpy), at
 ``wall0 + (t - t_start) / rate``. Before the first message the player waits, up to
 ``wait_for_subscribers`` seconds, until each of its publishers has a matched subscription, so
-a listener started first misses nothing. ``/clock`` (``rosgraph_msgs/Clock``) is published
+a listener started first misses nothing (the player applies the project's Fast DDS profile,
+:mod:`robolab_ros.dds`, so it discovers a running listener within about 0.1 s). ``/clock`` (``rosgraph_msgs/Clock``) is published
 at ``clock_hz`` with the bag time when asked. The player exits at the end of the bag unless
 looping, after its reliable publishers' messages are acknowledged.
 
@@ -216,6 +217,9 @@ def _play(reader, plan, options, out):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    from robolab_ros.dds import apply_profile
+
+    apply_profile()  # before this process's first participant (robolab_ros/dds.py)
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     stop = _Stop()
@@ -274,7 +278,13 @@ def _duration(seconds):
 
 
 def _wait_for_subscribers(plan, pubs, clock_pub, options, stop, out):
-    """Wait until every publisher has a matched subscription; True if all matched."""
+    """Wait until every publisher has a matched subscription; True if all matched.
+
+    The test is each publisher's matched-subscription count (DDS publication-matched status,
+    ``Publisher.get_subscription_count``), polled every 10 ms: it returns as soon as the last
+    topic is matched, and never sleeps a fixed time. Topics still unmatched at the deadline
+    are named in one line.
+    """
     waiting = list(pubs.values()) + ([clock_pub] if clock_pub is not None else [])
     deadline = time.monotonic() + options.wait_for_subscribers
     while True:

@@ -58,6 +58,21 @@ def qos_from_endpoint(profile):
     )
 
 
+def qos_from_request(request):
+    """A :class:`Qos` standing for publishers not seen yet: the policies ``request`` asks for.
+
+    Written as a topic's ``offered_qos_profiles`` when a pre-subscribed topic's first message
+    arrives before its publishers' QoS is known; history and depth are ``unknown`` / 0 as for
+    discovered publishers, the durations infinite (rmw's defaults) and liveliness automatic.
+    """
+    infinite = qos_time(DURATION_INFINITE_NS)
+    return Qos(QosHistory.UNKNOWN, 0,
+               QosReliability.RELIABLE if request.reliable else QosReliability.BEST_EFFORT,
+               QosDurability.TRANSIENT_LOCAL if request.transient_local
+               else QosDurability.VOLATILE,
+               infinite, infinite, QosLiveliness.AUTOMATIC, infinite, False)
+
+
 def adapt_request_to_offers(offers, depth=RECORD_DEPTH):
     """The subscription that matches every publisher of a topic (rosbag2's rule).
 

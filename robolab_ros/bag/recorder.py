@@ -10,6 +10,19 @@ deserializing. Under ``use_sim_time`` the node clock is sim time; a recorded ``/
 is stamped with the time it carries (the node's own /clock subscription may see it later), and
 a message arriving before the node clock has any time gets the last recorded /clock time.
 
+An explicitly named topic is looked for every 50 ms until it has a publisher (``-p`` paces
+only ``--all`` / ``--regex``), so it is recorded from within a few tenths of a second of its
+publisher's appearance. A topic whose type is given in advance (``--type TOPIC=TYPE``, or
+:func:`record_command`'s ``types``, which the launcher fills from the graph's topic table)
+is subscribed at start, before any publisher exists, with the QoS the spec names (default
+reliable, volatile); DDS then matches it the moment the publisher is discovered, and nothing
+waits for the next look at the graph. When the publishers turn out to offer an incompatible
+QoS (or all are transient local), and nothing has been received yet, the subscription is
+made again with the QoS :func:`robolab_ros.bag.qos.adapt_request_to_offers` chooses.
+
+The recorder applies the project's Fast DDS profile (:mod:`robolab_ros.dds`) before its
+participant exists, unless the user set a profiles file.
+
 SIGINT and SIGTERM only shut the rclpy context down (no ``KeyboardInterrupt`` that could land
 in the middle of a write); the spin loop returns, the bag is closed and metadata.yaml written,
 and the per-topic received and written counts are printed. This is what a launcher relies on:
@@ -23,7 +36,7 @@ import struct
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from robolab_ros.bag import qos as bag_qos
 from robolab_ros.bag.catalog import MessageCatalog, import_message_type
@@ -31,7 +44,73 @@ from robolab_ros.bag.errors import BagError
 from robolab_ros.bag.storage import BagWriter, check_storage
 
 DISCOVERY_PERIOD_S = 0.5
+FAST_DISCOVERY_PERIOD_S = 0.05  # while an explicitly named topic has no publisher yet
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+QOS_WORDS = {'reliable': ('reliable', True), 'best_effort': ('reliable', False),
+             'volatile': ('transient_local', False), 'transient_local': ('transient_local', True)}
+
+
+@dataclass(frozen=True)
+class TypedTopic:
+    """A topic to subscribe to before its publisher exists: name, type and requested QoS.
+
+    The spec form (``--type``) is ``TOPIC=pkg/msg/Type[@QOS[,QOS]]`` with QOS words
+    ``reliable`` (default) or ``best_effort``, ``volatile`` (default) or ``transient_local``,
+    e.g. ``/clock=rosgraph_msgs/msg/Clock@best_effort`` or
+    ``/plan=nav_msgs/msg/Path@reliable,transient_local``.
+    """
+
+    name: str
+    msgtype: str
+    reliable: bool = True
+    transient_local: bool = False
+
+    def spec(self):
+        """The ``--type`` text of this topic (round-trips through :func:`parse_type_spec`)."""
+        qos = ['reliable' if self.reliable else 'best_effort',
+               'transient_local' if self.transient_local else 'volatile']
+        return f'{self.name}={self.msgtype}@{",".join(qos)}'
+
+
+def parse_type_spec(text):
+    """``'TOPIC=pkg/msg/Type[@QOS,...]'`` -> :class:`TypedTopic`, or raise :class:`BagError`."""
+    from robolab_ros.bag.catalog import split_type_name
+
+    topic, sep, rest = str(text).partition('=')
+    if not sep or not topic.strip() or not rest.strip():
+        raise BagError(f'--type {text!r} is not of the form TOPIC=pkg/msg/Type[@QOS,...]')
+    msgtype, _, qos = rest.partition('@')
+    pkg, kind, name = split_type_name(msgtype.strip())
+    fields = {'reliable': True, 'transient_local': False}
+    for word in filter(None, (w.strip() for w in qos.split(','))):
+        if word not in QOS_WORDS:
+            raise BagError(f'--type {text!r}: unknown QoS {word!r}; use '
+                           f'{", ".join(QOS_WORDS)}')
+        key, value = QOS_WORDS[word]
+        fields[key] = value
+    return TypedTopic(normalize_topic(topic), f'{pkg}/{kind}/{name}', **fields)
+
+
+def typed_topics(types):
+    """:class:`TypedTopic` tuple from specs, TypedTopics, or a mapping.
+
+    A mapping is ``{topic: 'pkg/msg/Type'}`` or ``{topic: ('pkg/msg/Type', 'QOS', ...)}``,
+    e.g. a graph's topic table: ``{'/clock': ('rosgraph_msgs/msg/Clock', 'best_effort'),
+    '/joint_states': 'sensor_msgs/msg/JointState'}``.
+    """
+    if not types:
+        return ()
+    if isinstance(types, dict):
+        items = []
+        for topic, value in types.items():
+            msgtype, *qos = (value,) if isinstance(value, str) else tuple(value)
+            items.append(f'{topic}={msgtype}' + (f'@{",".join(qos)}' if qos else ''))
+        types = items
+    out = [t if isinstance(t, TypedTopic) else parse_type_spec(t) for t in types]
+    names = [t.name for t in out]
+    if len(set(names)) != len(names):
+        raise BagError(f'--type names a topic twice: {names}')
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -62,6 +141,9 @@ class RecordOptions:
         Let ``all_topics`` / ``regex`` select hidden topics too.
     polling_interval : float
         Seconds between two looks at the graph for new topics (steady clock).
+    types : tuple of TypedTopic
+        Topics (recorded like explicitly named ones) subscribed at start, before their
+        publishers exist (:func:`typed_topics`).
     """
 
     output: str
@@ -75,6 +157,7 @@ class RecordOptions:
     use_sim_time: bool = False
     include_hidden: bool = False
     polling_interval: float = DISCOVERY_PERIOD_S
+    types: tuple = ()
 
 
 def normalize_topic(name):
@@ -146,6 +229,14 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    def qos_profile(request):
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=request.depth,
+            reliability=(ReliabilityPolicy.RELIABLE if request.reliable
+                         else ReliabilityPolicy.BEST_EFFORT),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if request.transient_local
+                        else DurabilityPolicy.VOLATILE))
+
     class Recorder(Node):
         """Subscribes raw to the selected topics and writes every message to ``writer``."""
 
@@ -160,18 +251,32 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
             self.failure = None
             self.last_clock_ns = 0
             self.unclocked = 0
-            self._recording = {}
+            self._recording = {}  # topic -> subscription
+            self._slots = {}  # topic -> [bag topic id, or None until the bag has the topic]
+            self._pre = {}  # topic -> TypedTopic, while no publisher of it has been seen
+            self._pre_requests = {}  # topic -> the Request it was pre-subscribed with
             self._skipped = set()
             self._seen_publishers = set()
             self._waiting_noted = False
             self._clock = self.get_clock()
-            self.create_timer(options.polling_interval, self.discover,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            for typed in options.types:
+                self._subscribe_typed(typed)
+            self.create_timer(options.polling_interval, self.discover, clock=steady)
+            self._fast = None
+            if self._waiting():
+                self._fast = self.create_timer(min(FAST_DISCOVERY_PERIOD_S,
+                                                   options.polling_interval),
+                                               self.discover, clock=steady)
             self.discover()
 
         def _own(self, endpoint):
             return (endpoint.node_name == self.get_name()
                     and endpoint.node_namespace == self.get_namespace())
+
+        def _waiting(self):
+            return [t for t in selector.explicit if t not in self._recording
+                    and t not in self._skipped]
 
         def discover(self):
             """Subscribe to selected topics that now have publishers (rosbag2's discovery)."""
@@ -191,14 +296,21 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
                     continue
                 publishers = [e for e in self.get_publishers_info_by_topic(name)
                               if not self._own(e)]
-                if name in self._recording:
+                if name in self._pre:
+                    if publishers:
+                        self._first_publishers(name, types, publishers)
+                elif name in self._recording:
                     self._check_late_publishers(name, publishers)
                 elif publishers:
                     self._subscribe(name, types, publishers)
-            waiting = [t for t in selector.explicit if t not in self._recording]
+            waiting = self._waiting()
             if waiting and not self._waiting_noted:
                 self._waiting_noted = True
                 print(f'waiting for publishers on {", ".join(waiting)}', file=out, flush=True)
+            if not waiting and self._fast is not None:
+                self._fast.cancel()
+                self.destroy_timer(self._fast)
+                self._fast = None
 
         def _subscribe(self, name, types, publishers):
             explicit = name in selector.explicit
@@ -209,7 +321,6 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
             msgtype = types[0]
             try:
                 cls = import_message_type(msgtype)
-                msgdef, rihs01 = catalog.definition(msgtype, _type_hash(publishers[0]))
             except BagError as exc:
                 self._skip(name, f'topic {name}: {exc}', explicit)
                 return
@@ -217,21 +328,88 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
             request, warnings = bag_qos.adapt_request_to_offers(offers)
             for text in warnings:
                 print(f'warning: {name}: {text}', file=out, flush=True)
-            topic_id = writer.add_topic(name, msgtype, msgdef, rihs01, offers)
-            self.received.append(0)
-            self.written.append(0)
-            self.requests.append(request)
-            profile = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=request.depth,
-                reliability=(ReliabilityPolicy.RELIABLE if request.reliable
-                             else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if request.transient_local
-                            else DurabilityPolicy.VOLATILE))
+            slot = [None]
+            if not self._add_to_bag(name, msgtype, publishers, request, slot, explicit):
+                return
             self._recording[name] = self.create_subscription(
-                cls, name, self._callback(topic_id), profile, raw=True)
+                cls, name, self._callback(slot, msgtype), qos_profile(request), raw=True)
             self._seen_publishers.update((name, bytes(e.endpoint_gid)) for e in publishers)
             print(f'recording {name} [{msgtype}] ({bag_qos.describe(request)})', file=out,
                   flush=True)
+
+        def _add_to_bag(self, name, msgtype, publishers, request, slot, explicit=True):
+            """Add ``name`` to the bag (definition, offered QoS); True when it is there."""
+            try:
+                msgdef, rihs01 = catalog.definition(
+                    msgtype, _type_hash(publishers[0]) if publishers else '')
+            except BagError as exc:
+                self._skip(name, f'topic {name}: {exc}', explicit)
+                return False
+            offers = ([bag_qos.qos_from_endpoint(e.qos_profile) for e in publishers]
+                      or [bag_qos.qos_from_request(request)])
+            slot[0] = writer.add_topic(name, msgtype, msgdef, rihs01, offers)
+            self.received.append(0)
+            self.written.append(0)
+            self.requests.append(request)
+            self._slots[name] = slot
+            return True
+
+        def _subscribe_typed(self, typed):
+            """Subscribe to a topic whose type is known, before any publisher exists."""
+            try:
+                cls = import_message_type(typed.msgtype)
+                catalog.definition(typed.msgtype)  # fail now, not at the first message
+            except BagError as exc:
+                self._skip(typed.name, f'topic {typed.name}: {exc}', True)
+                return
+            request = bag_qos.Request(typed.reliable, typed.transient_local,
+                                      bag_qos.RECORD_DEPTH)
+            slot = [None]
+            self._pre[typed.name] = typed
+            self._recording[typed.name] = self.create_subscription(
+                cls, typed.name, self._callback(slot, typed.msgtype, typed, request),
+                qos_profile(request), raw=True)
+            self._slots[typed.name] = slot
+            self._pre_requests[typed.name] = request
+            print(f'recording {typed.name} [{typed.msgtype}] ({bag_qos.describe(request)}), '
+                  'subscribed before its publishers appear', file=out, flush=True)
+
+        def _first_publishers(self, name, types, publishers):
+            """The first publishers of a pre-subscribed topic: check type, QoS; bag it."""
+            typed = self._pre.pop(name)
+            request = self._pre_requests[name]
+            if typed.msgtype not in types:
+                self.fail(f'topic {name} has type {", ".join(types)}; --type said '
+                          f'{typed.msgtype}')
+                return
+            slot = self._slots[name]
+            offers = [bag_qos.qos_from_endpoint(e.qos_profile) for e in publishers]
+            adapted, warnings = bag_qos.adapt_request_to_offers(offers)
+            unmatched = [o for o in offers if not bag_qos.compatible(request, o)]
+            latch = adapted.transient_local and not request.transient_local
+            received = self.received[slot[0]] if slot[0] is not None else 0
+            if (unmatched or latch) and not received:
+                for text in warnings:
+                    print(f'warning: {name}: {text}', file=out, flush=True)
+                self.destroy_subscription(self._recording.pop(name))
+                request = adapted
+                self._recording[name] = self.create_subscription(
+                    import_message_type(typed.msgtype), name,
+                    self._callback(slot, typed.msgtype), qos_profile(request), raw=True)
+                print(f'recording {name} [{typed.msgtype}] ({bag_qos.describe(request)}): '
+                      'subscribed again with the QoS its publishers offer', file=out,
+                      flush=True)
+            elif unmatched:
+                print(f'warning: {name}: {len(unmatched)} publisher(s) offer a QoS this '
+                      f'recording ({bag_qos.describe(request)}) cannot receive; their '
+                      'messages are missed', file=out, flush=True)
+            if slot[0] is None:
+                if not self._add_to_bag(name, typed.msgtype, publishers, request, slot):
+                    return
+            else:  # the first message came first: the bag has the topic; record the offers
+                writer.topics[slot[0]].offered_qos[:] = offers
+                self.requests[slot[0]] = request
+            self._seen_publishers.update((name, bytes(e.endpoint_gid)) for e in publishers)
 
         def _skip(self, name, text, explicit):
             self._skipped.add(name)
@@ -241,7 +419,9 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
                 print(f'warning: {text}; skipping it', file=out, flush=True)
 
         def _check_late_publishers(self, name, publishers):
-            topic_id = [t.name for t in writer.topics].index(name)
+            topic_id = self._slots[name][0]
+            if topic_id is None:
+                return
             request = self.requests[topic_id]
             for e in publishers:
                 key = (name, bytes(e.endpoint_gid))
@@ -254,15 +434,20 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
                           f'{bag_qos.describe(request)}) cannot receive; its messages are '
                           'missed', file=out, flush=True)
 
-        def _callback(self, topic_id):
+        def _callback(self, slot, msgtype, typed=None, request=None):
             clock, received, written, write = self._clock, self.received, self.written, \
                 writer.write
             sim = options.use_sim_time
-            is_clock = writer.topics[topic_id].msgtype == CLOCK_TYPE
+            is_clock = msgtype == CLOCK_TYPE
             # without sim time the node clock is the system clock: read it directly (2 us less)
             now_ns = (lambda: clock.now().nanoseconds) if sim else time.time_ns
 
             def on_message(data):
+                topic_id = slot[0]
+                if topic_id is None:  # a pre-subscribed topic's first message
+                    topic_id = self._first_message(typed, request, slot)
+                    if topic_id is None:
+                        return
                 received[topic_id] += 1
                 stamp = now_ns()
                 if sim:
@@ -279,6 +464,14 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
                     return
                 written[topic_id] += 1
             return on_message
+
+        def _first_message(self, typed, request, slot):
+            """Put a pre-subscribed topic in the bag when its first message beats discovery."""
+            publishers = [e for e in self.get_publishers_info_by_topic(typed.name)
+                          if not self._own(e)]
+            if not self._add_to_bag(typed.name, typed.msgtype, publishers, request, slot):
+                return None
+            return slot[0]
 
         def fail(self, text):
             """Stop recording because of ``text`` (the bag is still closed cleanly)."""
@@ -301,17 +494,23 @@ def record(options, out=None):
 
     from robolab_ros.nodes.runtime import spin
 
+    from robolab_ros.dds import apply_profile
+
     out = out or sys.stdout
     check_storage(options.storage)
     if options.max_bag_duration < 0 or options.max_bag_size < 0:
         raise BagError('--max-bag-size and --max-bag-duration must be >= 0')
     if not options.polling_interval > 0:
         raise BagError(f'--polling-interval must be > 0 ms; got {options.polling_interval * 1e3}')
-    selector = TopicSelector(options.topics, options.all_topics, options.regex,
-                             options.exclude, options.include_hidden)
+    types = typed_topics(options.types)
+    options = replace(options, types=types)
+    selector = TopicSelector(tuple(options.topics) + tuple(t.name for t in types),
+                             options.all_topics, options.regex, options.exclude,
+                             options.include_hidden)
     writer = BagWriter(options.output, options.storage, options.max_bag_size,
                        int(round(options.max_bag_duration * 1e9)))
     catalog = MessageCatalog()
+    apply_profile()  # before this process's first participant (robolab_ros/dds.py)
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     previous = _install_stop_handlers(context)
@@ -348,8 +547,14 @@ def record(options, out=None):
 
 def record_command(output, topics=(), all_topics=False, regex='', exclude='', storage='mcap',
                    use_sim_time=False, max_bag_size=0, max_bag_duration=0.0,
-                   polling_interval=None, python=None):
+                   polling_interval=None, python=None, types=None):
     """The argv that records to ``output`` in a subprocess (what a launcher starts).
+
+    ``types`` names topics whose type is known in advance (see :func:`typed_topics`: a
+    mapping ``{topic: 'pkg/msg/Type'}`` or ``{topic: ('pkg/msg/Type', 'best_effort', ...)}``,
+    e.g. the graph's topic table): the recorder subscribes to them at start, before their
+    publishers exist, so it receives from the first message DDS can deliver; they are recorded
+    whether or not ``all_topics`` is set.
 
     Stop the process with SIGINT or SIGTERM; it closes the bag, prints the per-topic counts and
     exits 0 (1 after a recording error, 2 for bad arguments).
@@ -365,6 +570,8 @@ def record_command(output, topics=(), all_topics=False, regex='', exclude='', st
     argv += ['--max-bag-duration', repr(float(max_bag_duration))] if max_bag_duration else []
     if polling_interval is not None:
         argv += ['--polling-interval', repr(float(polling_interval) * 1e3)]
+    for typed in typed_topics(types):
+        argv += ['--type', typed.spec()]
     return argv
 
 
