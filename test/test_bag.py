@@ -558,3 +558,32 @@ def test_installed_definitions_match_the_typestore_and_sizes_parse():
         store.definition('std_msgs/msg/String', 'RIHS01_' + 'f' * 64)
     assert parse_size('5M') == 5 * 1024**2 and parse_size('64KiB') == 65536
     assert parse_size('1000') == 1000
+
+
+def test_type_specs_parse_and_round_trip_through_record_command(tmp_path, capsys):
+    from robolab_ros.bag.cli import build_parser
+    from robolab_ros.bag.recorder import TypedTopic, parse_type_spec, typed_topics
+
+    assert parse_type_spec('js=sensor_msgs/JointState') == TypedTopic(
+        '/js', 'sensor_msgs/msg/JointState', reliable=True, transient_local=False)
+    assert parse_type_spec('/plan=nav_msgs/msg/Path@transient_local') == TypedTopic(
+        '/plan', 'nav_msgs/msg/Path', reliable=True, transient_local=True)
+    clock = parse_type_spec('/clock=rosgraph_msgs/msg/Clock@best_effort,volatile')
+    assert (clock.reliable, clock.transient_local) == (False, False)
+    assert parse_type_spec(clock.spec()) == clock
+    for bad, match in (('/js', 'TOPIC=pkg/msg/Type'), ('/js=JointState', 'pkg/msg/Name'),
+                       ('/js=sensor_msgs/msg/JointState@fast', "unknown QoS 'fast'")):
+        with pytest.raises(BagError, match=match):
+            parse_type_spec(bad)
+    table = {'/clock': ('rosgraph_msgs/msg/Clock', 'best_effort'),
+             '/joint_states': 'sensor_msgs/msg/JointState'}
+    argv = record_command('/tmp/x', all_topics=True, types=table)
+    args = build_parser().parse_args(argv[3:])
+    assert typed_topics(args.types) == typed_topics(table) == (
+        TypedTopic('/clock', 'rosgraph_msgs/msg/Clock', reliable=False),
+        TypedTopic('/joint_states', 'sensor_msgs/msg/JointState'))
+    with pytest.raises(BagError, match='twice'):
+        typed_topics(['/a=std_msgs/msg/Int32', 'a=std_msgs/msg/Int32'])
+    assert "unknown QoS 'fast'" in _one_line_error(
+        capsys, ['record', '--type', '/a=std_msgs/msg/Int32@fast', '-o', str(tmp_path / 't')])
+    assert not (tmp_path / 't').exists()
