@@ -76,6 +76,7 @@ from sim_nodes.parameters import MANIPULATOR_PLANT
 
 PARAMETERS = MANIPULATOR_PLANT
 MAX_LAG_S = 0.01  # wall s behind schedule before the plant stops catching up
+READY_SETTLE_S = 0.3  # wall s between the last subscriber matching and the start of sim time
 WORLD_FRAMES = ('', 'world')
 
 
@@ -502,9 +503,10 @@ class ManipulatorPlant(Node):
         """
         rtf = self.p.real_time_factor
         wall_per_step = self.p.time_step / rtf if rtf > 0 else 0.0
+        self.publish_clock()
+        self._wait_until_ready(executor, keep_going)
         t0 = time.monotonic()
         next_spin = t0
-        self.publish_clock()
         while running(self.context) and keep_going():
             now = time.monotonic()
             if now >= next_spin:
@@ -528,6 +530,48 @@ class ManipulatorPlant(Node):
                     # rush of states the controllers could not answer; sim time slows down
                     t0 -= ahead
                     self.diag.add('late periods (sim time slowed down)')
+
+    def missing_subscribers(self):
+        """The nodes of ``ready_subscribers`` that do not subscribe to /joint_states yet (a
+        node's hidden ``_NAME_latest`` helper counts for it; 'NAME*' is a prefix)."""
+        present = [i.node_name for i in self.get_subscriptions_info_by_topic(JOINT_STATES)]
+        present += [n[1:-len('_latest')] for n in present
+                    if n.startswith('_') and n.endswith('_latest')]
+        wanted = [n for n in self.p.ready_subscribers if n]
+        missing = [n for n in wanted
+                   if not any(p == n or (n.endswith('*') and p.startswith(n[:-1]))
+                              for p in present)]
+        if not missing and self.js_pub.get_subscription_count() < len(wanted):
+            missing = ['(discovered, not matched yet)']
+        return missing
+
+    def _wait_until_ready(self, executor, keep_going):
+        """INTERFACES.md "Start of a graph": hold sim time at 0 until every node the graph
+        lists has subscribed to /joint_states, or ``ready_timeout`` s of wall time passed."""
+        if not any(self.p.ready_subscribers):
+            return
+        t_start = time.monotonic()
+        deadline = t_start + self.p.ready_timeout
+        while running(self.context) and keep_going():
+            missing = self.missing_subscribers()
+            if not missing:
+                # the plant sees its side of each match; a reader takes data only once it
+                # has matched the plant's writer too, a few ms later (a recorder lost the
+                # first 7 states without this): hold sim time a moment longer
+                settle = time.monotonic() + READY_SETTLE_S
+                while running(self.context) and time.monotonic() < settle:
+                    self.publish_clock()
+                    executor.spin_once(timeout_sec=0.02)
+                self.get_logger().info(f'graph ready after {time.monotonic() - t_start:.2f} s '
+                                       'of wall time: sim time starts')
+                return
+            if time.monotonic() > deadline:
+                self.get_logger().warn(f'graph not ready after {self.p.ready_timeout} s: no '
+                                       f'/joint_states subscription from {missing}; starting '
+                                       'anyway')
+                return
+            self.publish_clock()
+            executor.spin_once(timeout_sec=0.02)
 
     def _wait_for_answer(self, executor):
         deadline = time.monotonic() + self.p.lockstep_timeout

@@ -6,6 +6,11 @@ from robolab_ros.nodes.params import Param, finite_list, non_negative, one_of, p
 from robolab_ros.robots import IIWA_JOINTS
 
 
+def _names(v):
+    ok = all(isinstance(x, str) for x in v)
+    return None if ok else 'a list of node names'
+
+
 def _fraction(v):
     return None if isinstance(v, float) and 0.0 <= v < 1.0 else 'a number in [0, 1)'
 
@@ -24,6 +29,12 @@ MANIPULATOR_PLANT = {
                                one_of('position', 'velocity', 'effort')),
     'command_timeout': Param(0.5, 's of sim time without a valid command before holding',
                              positive),
+    'ready_subscribers': Param([''], 'start of the graph: sim time stays at 0 and no physics '
+                               'steps until each of these nodes subscribes to /joint_states '
+                               "(a name ending in '*' is a prefix); [''] = start at once",
+                               _names),
+    'ready_timeout': Param(20.0, 'wall s to wait for ready_subscribers; then one line names '
+                           'the missing ones and the plant starts anyway', positive),
     'thread_priority': Param(0, 'SCHED_FIFO priority of the process, 1..99 (ros2_control '
                              "convention); 0 = normal scheduling", priority),
     'lockstep': Param(False, 'after each /joint_states wait (up to lockstep_timeout of wall '

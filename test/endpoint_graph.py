@@ -14,7 +14,7 @@ import yaml
 from robolab_ros.launch.graph import Graph, GraphNode, config_dir
 from robolab_ros.launch.launcher import launch_main
 
-GRAPH = Graph('manipulator', nodes=(
+GRAPH = Graph('manipulator', ready=lambda params: ['endpoint_controller'], nodes=(
     GraphNode('manipulator_plant', plant=True),
     GraphNode('endpoint_controller'),
 ))

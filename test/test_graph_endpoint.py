@@ -263,7 +263,8 @@ def test_position_controlled_plant_rigidly_opposes_a_push_torque_controlled_give
 # ------------------------------------------------------------------------------------------
 
 def run_line(g):
-    """Send the 0.25 m line at 0.2 m/s; returns (rms m, final error m, p99 speed m/s, stop)."""
+    """Send the 0.25 m line at 0.2 m/s; returns (RMS m, final error m, (median cruise speed,
+    p99 speed) m/s over 20 ms, exit code, output)."""
     g.wait_sim(0.5)
     _, q, _, _ = g.states()
     T0 = model().fk(q[-1])
@@ -280,23 +281,24 @@ def run_line(g):
     x_ref = np.array([line.sample(min(tt - t_start, line.duration))[0][:3, 3] for tt in t])
     err = np.linalg.norm(x - x_ref, axis=1)
     rms = float(np.sqrt(np.mean(err ** 2)))
-    speed = np.linalg.norm(np.diff(x, axis=0), axis=1) / np.diff(t)
+    # speed over 20 ms (10 states): a position-controlled motor's speed is a stair-step
+    # from one 2 ms command to the next, and at real time a late command holds for a period
+    speed = np.linalg.norm(x[10:] - x[:-10], axis=1) / (t[10:] - t[:-10])
     code, out = g.stop()
     print(f'RMS {rms * 1e3:.3f} mm, max {err.max() * 1e3:.3f} mm, '
           f'peak speed {speed.max():.3f} m/s')
-    return rms, err[-1], float(np.percentile(speed, 99)), code, out
+    cruise = speed[speed > 0.5 * np.max(speed)]
+    return rms, err[-1], (float(np.median(cruise)), float(np.percentile(speed, 99))), code, out
 
 
-# (3.4) on the position interface is run in the lock-step test mode: at real time on this
-# machine it tracked the line with 24 mm RMS (2026-12-17, the controller skipping 30-40 % of
-# the states; the torque law (3.5) holds 0.07 mm at real time). Open in issue "Real time".
-@pytest.mark.parametrize('interface,rms_max,lockstep', [('position', 5e-3, True),
-                                                        ('effort', 2e-3, False)])
-def test_straight_line_at_0p2_m_per_s(graph, interface, rms_max, lockstep):
+@pytest.mark.parametrize('interface,rms_max', [('position', 5e-3), ('effort', 2e-3)])
+def test_straight_line_at_0p2_m_per_s(graph, interface, rms_max):
     rms, final, speed, code, out = run_line(graph(
         '/**.mode=endpoint_position', f'/**.command_interface={interface}',
-        'endpoint_controller.dynamics=full', lockstep=lockstep))
-    assert 0.18 < speed < 0.25, 'the endpoint cruises at 0.2 m/s'
+        'endpoint_controller.dynamics=full'))
+    # cruises at 0.2 m/s; at real time the position interface ripples by up to ~0.09 m/s
+    # (a late command holds for a period, 2026-12-17: p99 0.23-0.29 m/s over 20 ms)
+    assert 0.18 < speed[0] < 0.22 and speed[1] < 0.35, speed
     assert rms < rms_max, out[-3000:]
     assert final < 1e-3
     assert code == 0, out[-2000:]

@@ -191,3 +191,36 @@ def test_duration_ends_the_run_in_graph_time():
     finally:
         launched.kill()
         probe.close()
+
+
+@pytest.mark.parametrize('discovery_range', ['LOCALHOST', 'SUBNET'])
+def test_recorded_run_starts_at_graph_time_zero(tmp_path, discovery_range):
+    """INTERFACES.md "Start of a graph": sim time waits until every node and the recorder
+    subscribe, so ``--record --duration D`` holds D * 500 (+-1 %) joint states from t = 2 ms,
+    and the diagnostics summary names each node."""
+    from rosbags.highlevel import AnyReader
+    from pathlib import Path
+
+    d = reserve_domain_id()
+    bag = tmp_path / 'run'
+    launched = Launched(['manipulator', '--domain-id', str(d), '--duration', '3.0',
+                         '--record', str(bag)],
+                        ros_env(d, ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range))
+    try:
+        code = launched.proc.wait(150)
+    finally:
+        launched.kill()
+    out = launched.output()
+    assert code == 0, out
+    assert 'graph ready after' in out, out
+    for node in ('manipulator_plant', 'joint_controller', 'endpoint_controller',
+                 'manipulator_planner', 'trajectory_generator'):
+        assert f'diagnostics: {node} ' in out, out
+    with AnyReader([Path(bag)]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/joint_states']
+        stamps = [reader.deserialize(raw, c.msgtype).header.stamp
+                  for c, _, raw in reader.messages(connections=conns)]
+    t = sorted(s.sec + s.nanosec * 1e-9 for s in stamps)
+    assert t[0] <= 0.002 + 1e-9, t[:3]
+    in_run = [x for x in t if x <= 3.0 + 1e-9]
+    assert abs(len(in_run) - 1500) <= 15, (len(in_run), len(t))

@@ -10,6 +10,7 @@ import importlib
 import os
 import sys
 from dataclasses import dataclass, field
+from typing import Callable, Optional
 
 import yaml
 
@@ -32,10 +33,22 @@ class GraphNode:
 
 @dataclass(frozen=True)
 class Graph:
-    """A named list of nodes, started as separate processes by the launcher."""
+    """A named list of nodes, started as separate processes by the launcher.
+
+    ``ready(params) -> [node names]``, optional: the nodes that subscribe to the plant's state
+    topic with these resolved parameters; the launcher hands the list (those it starts, plus
+    the recorder with ``--record``) to the plant's ``ready_subscribers``, and the plant holds
+    sim time at 0 until they all do (INTERFACES.md, "Start of a graph").
+
+    ``topics`` is the graph's topic table, ``{topic: 'pkg/msg/Type'}`` or ``{topic:
+    ('pkg/msg/Type', 'best_effort')}``: under ``--record`` the recorder subscribes to these at
+    once, before their publishers exist, so the bag holds them from their first message.
+    """
 
     name: str
     nodes: tuple = field(default_factory=tuple)
+    ready: Optional[Callable] = field(default=None, compare=False)
+    topics: dict = field(default_factory=dict, compare=False)
 
     def node_names(self):
         return [n.name for n in self.nodes]

@@ -24,12 +24,14 @@ import threading
 import time
 
 from robolab_ros.launch.graph import (LaunchError, config_dir, load_config, node_module,
-                                      params_file_text, parse_set, resolve_parameters)
+                                      parameter_table, params_file_text, parse_set,
+                                      resolve_parameters)
 from robolab_ros.ros.diagnostics import summary_line
 
 STOP_SIGINT_WAIT_S = 2.5
 STOP_SIGTERM_WAIT_S = 1.5
 RECORDER_READY_TIMEOUT_S = 20.0
+RECORDER_NODE_PREFIX = 'robolab_bag_recorder_'   # robolab_ros/bag/recorder.py: + its pid
 
 
 def build_parser(prog):
@@ -79,6 +81,7 @@ class Launcher:
         sets = [parse_set(s) for s in a.set]
         self.params = resolve_parameters(self.graph, config, sets)
         self.nodes = self.graph.selected(a.plant)
+        self._set_ready_subscribers()
         self.use_sim_time = (a.plant == 'sim') if a.use_sim_time == 'auto' else \
             a.use_sim_time == 'true'
         from robolab_ros.dds import apply_profile  # fast-discovery Fast DDS profile (dds.py)
@@ -94,6 +97,19 @@ class Launcher:
         with open(self.params_path, 'w') as f:
             f.write(params_file_text({n.name: self.params[n.name] for n in self.nodes},
                                      self.use_sim_time))
+
+    def _set_ready_subscribers(self):
+        """The plant's ``ready_subscribers``: the graph's state subscribers that this launch
+        starts, and the recorder (unless the config or ``--set`` gives the list)."""
+        if self.graph.ready is None:
+            return
+        selected = {n.name for n in self.nodes}
+        names = [n for n in self.graph.ready(self.params) if n in selected]
+        if self.args.record:
+            names.append(RECORDER_NODE_PREFIX + '*')
+        for plant in (n for n in self.nodes if n.plant):
+            if 'ready_subscribers' in parameter_table(plant.name):
+                self.params[plant.name].setdefault('ready_subscribers', names or [''])
 
     # -- output ----------------------------------------------------------------------------
     def say(self, line):
@@ -125,7 +141,7 @@ class Launcher:
             from robolab_ros.bag.recorder import record_command
             self.recorder = self._spawn('recorder', record_command(
                 self.args.record, all_topics=True, use_sim_time=self.use_sim_time,
-                polling_interval=0.1))
+                polling_interval=0.1, types=self.graph.topics))
             self.recorder.spoke.wait(RECORDER_READY_TIMEOUT_S)
         for node in self.nodes:
             self._spawn(node.name, [

@@ -10,7 +10,32 @@ import sys
 from robolab_ros.launch.graph import Graph, GraphNode
 from robolab_ros.launch.launcher import launch_main
 
-GRAPH = Graph('manipulator', nodes=(
+
+def ready(params):
+    """The nodes that subscribe to /joint_states: the joint controller only in joint mode."""
+    names = ['manipulator_planner', 'trajectory_generator', 'endpoint_controller']
+    if params.get('joint_controller', {}).get('mode', 'joint') == 'joint':
+        names.append('joint_controller')
+    return names
+
+
+# what `--record` subscribes to before the nodes start (INTERFACES.md "Manipulator")
+TOPICS = {
+    '/clock': ('rosgraph_msgs/msg/Clock', 'best_effort'),
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/forward_position_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    '/forward_velocity_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    '/forward_effort_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    '/force_torque_sensor_broadcaster/wrench': 'geometry_msgs/msg/WrenchStamped',
+    '/joint_trajectory_controller/joint_trajectory': 'trajectory_msgs/msg/JointTrajectory',
+    '/endpoint_controller/trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    '/endpoint_controller/pose': 'geometry_msgs/msg/PoseStamped',
+    '/goal_pose': 'geometry_msgs/msg/PoseStamped',
+    '/goal_joints': 'sensor_msgs/msg/JointState',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+GRAPH = Graph('manipulator', ready=ready, topics=TOPICS, nodes=(
     GraphNode('manipulator_plant', plant=True),
     GraphNode('manipulator_planner'),
     GraphNode('trajectory_generator'),
