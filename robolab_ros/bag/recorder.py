@@ -308,8 +308,7 @@ def make_recorder_node(options, selector, writer, catalog, context, out):
                 self._waiting_noted = True
                 print(f'waiting for publishers on {", ".join(waiting)}', file=out, flush=True)
             if not waiting and self._fast is not None:
-                self._fast.cancel()
-                self.destroy_timer(self._fast)
+                self._fast.cancel()  # (not destroyed from inside its own callback)
                 self._fast = None
 
         def _subscribe(self, name, types, publishers):
