@@ -104,17 +104,20 @@ def test_apply_profile_sets_both_names_unless_the_user_chose_a_file():
     assert fastdds3[dds.LEGACY_PROFILE_ENV] == '/my/v3.xml'
 
 
-def test_launcher_gives_its_nodes_the_profile(monkeypatch):
+def test_launcher_gives_its_nodes_and_itself_the_profile(monkeypatch):
     from robolab_ros.launch.launcher import Launcher, build_parser
     from robolab_ros.launch.manipulator import GRAPH
 
-    for name in dds.PROFILE_ENV_VARS:
-        monkeypatch.delenv(name, raising=False)
+    for name in dds.PROFILE_ENV_VARS:  # set, then removed: monkeypatch restores the original
+        monkeypatch.setenv(name, 'x')
+        monkeypatch.delenv(name)
     launcher = Launcher(GRAPH, build_parser('t').parse_args([]))
     launcher.prepare()
     assert launcher.env[dds.LEGACY_PROFILE_ENV] == dds.profile_path()
-    assert dds.LEGACY_PROFILE_ENV not in os.environ  # the launcher's own environment is kept
+    # the launcher's own participant (its graph clock) announces fast too
+    assert os.environ[dds.LEGACY_PROFILE_ENV] == dds.profile_path()
     monkeypatch.setenv(dds.LEGACY_PROFILE_ENV, '/my/profile.xml')
+    monkeypatch.delenv(dds.PROFILE_ENV)
     launcher = Launcher(GRAPH, build_parser('t').parse_args([]))
     launcher.prepare()
     assert launcher.env[dds.LEGACY_PROFILE_ENV] == '/my/profile.xml'

@@ -84,8 +84,8 @@ class Launcher:
         self._set_ready_subscribers()
         self.use_sim_time = (a.plant == 'sim') if a.use_sim_time == 'auto' else \
             a.use_sim_time == 'true'
-        from robolab_ros.dds import apply_profile  # fast-discovery Fast DDS profile (dds.py)
-        env = apply_profile(dict(os.environ))
+        from robolab_ros.dds import apply_profile  # fast-discovery Fast DDS profile (dds.py):
+        env = dict(apply_profile())  # for the nodes, the recorder and this process's own clock
         if a.domain_id is not None:
             env['ROS_DOMAIN_ID'] = str(a.domain_id)
         env.setdefault('ROS_DOMAIN_ID', '0')
