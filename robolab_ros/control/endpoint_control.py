@@ -62,7 +62,7 @@ from scipy.linalg import lapack as _lapack
 
 from robolab_ros import rotations
 from robolab_ros.errors import DimensionError, InputError, check_finite
-from robolab_ros.manipulator.inverses import DLSParams, adaptive_damping, thin_svd
+from robolab_ros.manipulator.inverses import DLSParams, adaptive_damping, full_svd, thin_svd
 from robolab_ros.manipulator.task_priority import manipulability_gradient_serial
 
 MODES = ('joint', 'endpoint_position', 'endpoint_force')
@@ -273,16 +273,17 @@ def dynamic_null_space_torque(J, M, tau_n, rcond=1e-10, svd=None):
     acceleration.
 
     The per-tick form of :func:`robolab_ros.manipulator.task_dynamics.dynamic_null_space_projector`
-    (the same matrix, applied to one vector). J^T Jbar^T = J^T (J M^-1 J^T)^-1 J M^-1 depends
-    on J only through its row space: with V_r the right singular vectors of J whose singular
-    values exceed ``rcond`` sigma_max,
+    (the same matrix, applied to one vector). With N (n x k) an orthonormal basis of the null
+    space of J (the right singular vectors of singular values below ``rcond`` sigma_max and
+    beyond min(m, n)),
 
-        (I - J^T Jbar^T) tau_N = tau_N - V_r W^-1 V_r^T M^-1 tau_N,   W = V_r^T M^-1 V_r,
+        I - J^T Jbar^T = M N (N^T M N)^-1 N^T,
 
-    the matrix L (I - Jw^+ Jw) L^-1 of the weighted Jacobian Jw = J L^-T (M = L L^T). W is as
-    well conditioned as M however close J is to a singularity, so J M^-1 (I - J^T Jbar^T)
-    vanishes to rounding there too; the rank is J's. LAPACK is called directly (Cholesky of
-    M, one solve with r + 1 right-hand sides, Cholesky solve of W).
+    since both are the identity on M N z (torques that accelerate only the null space) and
+    zero on J^T f (task forces), which together span R^n. N^T M N (k x k, one number for a
+    7-joint arm and a 6-D task) is as well conditioned as M however close J is to a
+    singularity, so J M^-1 (I - J^T Jbar^T) = J N (...) vanishes to rounding there too; no
+    factorisation of M is needed.
 
     Parameters
     ----------
@@ -294,35 +295,34 @@ def dynamic_null_space_torque(J, M, tau_n, rcond=1e-10, svd=None):
     rcond : float
         Relative singular-value threshold of J's rank.
     svd : tuple (U, s, Vt), optional
-        The thin SVD of J if already computed.
+        The full SVD of J (:func:`~robolab_ros.manipulator.inverses.full_svd`) if already
+        computed.
     """
-    _, s, Vt = thin_svd(J) if svd is None else svd
-    return _dynamic_null_space(M, Vt, s, tau_n, None, rcond)
+    _, s, Vt = full_svd(J) if svd is None else svd
+    N = _null_basis(s, Vt, rcond)
+    if N.shape[0] == 0:                           # full column rank: no null space
+        return np.zeros(M.shape[0])
+    MN = np.dot(M, N.T)                                          # (n, k)
+    return np.dot(MN, _solve_spd(np.dot(N, MN), np.dot(N, tau_n)))
 
 
-def _dynamic_null_space(M, Vt, s, tau_n, accel_n, rcond=1e-10):
-    """tau_N - V_r W^-1 V_r^T M^-1 tau_N of :func:`dynamic_null_space_torque` from J's
-    ``Vt`` and ``s``; ``accel_n`` = M^-1 tau_N when known (tau_N = M u), else None."""
-    s_max, s_min = float(s[0]), float(s[-1])
-    Vr = Vt if s_min > rcond * s_max else Vt[s > rcond * s_max]
-    if Vr.shape[0] == 0:                                       # J = 0: nothing to project
-        return np.array(tau_n, dtype=float)
-    L, info = _lapack.dpotrf(M, lower=1)
+def _null_basis(s, Vt, rcond=1e-10):
+    """Rows of the full ``Vt`` that span the null space of J, (k, n)."""
+    sv = s.tolist()
+    r = len(sv)
+    if r and sv[-1] <= rcond * sv[0]:
+        r = sum(1 for x in sv if x > rcond * sv[0])
+    return Vt[r:]
+
+
+def _solve_spd(A, b):
+    """A^-1 b for a small symmetric positive definite A (a 1 x 1 A in floats)."""
+    if A.shape[0] == 1:
+        return b / A[0, 0]
+    _, x, info = _lapack.dposv(A, b, lower=1)
     if info != 0:
-        np.linalg.cholesky(M)                     # raises LinAlgError: not positive definite
-        raise np.linalg.LinAlgError(f'M: Cholesky factorisation failed (LAPACK info {info})')
-    if accel_n is None:                                        # M^-1 [V_r, tau_N]
-        X, info = _lapack.dpotrs(L, np.vstack((Vr, tau_n)).T, lower=1)
-        G = np.dot(Vr, X)                                      # [W, V_r^T M^-1 tau_N]
-        W, z = G[:, :-1], G[:, -1]
-    else:
-        X, info = _lapack.dpotrs(L, Vr.T, lower=1)             # M^-1 V_r
-        W, z = np.dot(Vr, X), np.dot(Vr, accel_n)
-    _, y, info2 = _lapack.dposv(W, z, lower=1)
-    if info or info2:
-        raise np.linalg.LinAlgError(f'W = V_r^T M^-1 V_r is not positive definite (LAPACK '
-                                    f'info {info}, {info2})')
-    return tau_n - np.dot(y, Vr)
+        raise np.linalg.LinAlgError(f'N^T M N is not positive definite (LAPACK info {info})')
+    return x
 
 
 # ------------------------------------------------------------------------------------------
@@ -357,9 +357,8 @@ class CartesianReference:
 def _reference(T, twist, accel):
     """A :class:`CartesianReference` of arrays made (and checked) by this module."""
     ref = object.__new__(CartesianReference)
-    object.__setattr__(ref, 'T', T)
-    object.__setattr__(ref, 'twist', twist)
-    object.__setattr__(ref, 'accel', accel)
+    d = ref.__dict__                          # what a frozen dataclass's __init__ fills
+    d['T'], d['twist'], d['accel'] = T, twist, accel
     return ref
 
 
@@ -492,13 +491,12 @@ class EndpointTrajectory:
             px, py, pz = p0x + s * (p1x - p0x), p0y + s * (p1y - p0y), p0z + s * (p1z - p0z)
             R = _slerp_matrix(self._qa[k], self._qb[k], self._theta[k], s)
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
-        T = np.array([[r00, r01, r02, px], [r10, r11, r12, py], [r20, r21, r22, pz],
-                      [0.0, 0.0, 0.0, 1.0]])
+        T = np.fromiter((r00, r01, r02, px, r10, r11, r12, py, r20, r21, r22, pz,
+                         0.0, 0.0, 0.0, 1.0), float, 16).reshape(4, 4)
         if self.has_twists:                    # twist and rate interpolated in one go
-            rates = (1 - s) * self._rates[k] + s * self._rates[k + 1]
+            rates = np.dot((1 - s, s), self._rates[k:k + 2])
             return _reference(T, rates[:6], rates[6:])
-        accel = (1 - s) * self.accels[k] + s * self.accels[k + 1]
-        return _reference(T, self.twists[k].copy(), accel)
+        return _reference(T, self.twists[k].copy(), np.dot((1 - s, s), self.accels[k:k + 2]))
 
 
 def _mm(A, B):
@@ -773,6 +771,9 @@ class EndpointController:
         self._axes = params.force_axes.copy()
         self._band = 0.8 * params.max_joint_velocity
         self._neg_band = -self._band
+        self._vmax = params.max_joint_velocity.tolist()
+        self._amax = params.max_joint_acceleration.tolist()
+        self._lower, self._upper = model.lower.tolist(), model.upper.tolist()
         lo, hi = model.lower, model.upper
         span = hi - lo
         # -dH/dq of joint_limit_cost, scaled so that the joint of the smallest range moves
@@ -848,8 +849,7 @@ class EndpointController:
         law = self._law
         if law is None:
             return EndpointCommand(None, T, twist, e)
-        F_r = wrench_ref if wrench_ref is None else _vec('wrench_ref', wrench_ref, 6)
-        F_m = wrench_meas if wrench_meas is None else _vec('wrench_meas', wrench_meas, 6)
+        F_r, F_m = _wrenches(wrench_ref, wrench_meas)
         if law == '3.4' or law == '3.7':
             return self._velocity_law(law, q, dt, reference, T, J, twist, e, F_r, F_m)
         return self._torque_law(law, q, qd, reference, T, J, jdq, twist, e, F_r, F_m)
@@ -870,31 +870,41 @@ class EndpointController:
         if scale is not None:
             xdot = xdot * scale
             limited.append('task_velocity')
-        svd = thin_svd(J)
+        U, sv, Vt = thin_svd(J)
+        svd = (U, sv, Vt)
         qdot_n = None
         if p.null_space_task != 'none':
             qdot_n = p.null_space_gain * self._null_space_direction(q, J, svd)
         qdot, lam, smin = dls_with_null_space(J, xdot, qdot_n, p.dls, svd)   # (4.15), (5.1)
-        qdot, scale = scale_to_joint_limits(qdot, p.max_joint_velocity)
-        if scale < 1.0:
+        # joint speed and acceleration limits (uniform scaling, as scale_to_joint_limits),
+        # then the position command, on 7 floats: cheaper than a dozen numpy calls
+        ql = qdot.tolist()
+        ratio = max([abs(x) / v for x, v in zip(ql, self._vmax)])
+        if ratio > 1.0:
+            ql = [x / ratio for x in ql]
             limited.append('joint_velocity')
         if self.qdot_command is not None:
-            step, s_acc = scale_to_joint_limits(qdot - self.qdot_command,
-                                                p.max_joint_acceleration * dt)
-            if s_acc < 1.0:
+            cl = self.qdot_command.tolist()
+            steps = [x - c for x, c in zip(ql, cl)]
+            ratio = max([abs(d) / (a * dt) for d, a in zip(steps, self._amax)])
+            if ratio > 1.0:
+                steps = [d / ratio for d in steps]
                 limited.append('joint_acceleration')
-            qdot = self.qdot_command + step
+            ql = [c + d for c, d in zip(cl, steps)]
+        qdot = np.array(ql)
         self.qdot_command = qdot
         if p.interface == 'velocity':
             return EndpointCommand(qdot, T, twist, e, lam, smin, tuple(limited))
         if self.q_command is None:
             self.q_command = q.copy()
-        qc = self.q_command + qdot * min(dt, p.max_tick)
+        h = min(dt, p.max_tick)
         lead = p.max_command_lead
-        clipped = np.minimum(np.maximum(qc, q - lead), q + lead)      # np.clip, cheaper
-        if (clipped != qc).any():
+        qc = [c + x * h for c, x in zip(self.q_command.tolist(), ql)]
+        clipped = [_clip(c, m - lead, m + lead) for c, m in zip(qc, q.tolist())]
+        if clipped != qc:
             limited.append('command_lead')
-        qc = np.minimum(np.maximum(clipped, self.model.lower), self.model.upper)
+        qc = np.array([_clip(c, lo, hi) for c, lo, hi in zip(clipped, self._lower,
+                                                             self._upper)])
         self.q_command = qc
         return EndpointCommand(qc.copy(), T, twist, e, lam, smin, tuple(limited))
 
@@ -911,19 +921,31 @@ class EndpointController:
         if scale is not None:
             F = F * scale
             limited.append('task_force')
-        svd = thin_svd(J)                   # DLS of the reference acceleration, rank of J
-        smin = float(svd[1][-1])
-        tau = np.dot(F, J)                                                 # J^T F
-        if p.dynamics != 'none':
-            tau = tau + self._dynamics_torque(q, qd, J, ref, svd, jdq)  # (6.6)
-        M = self.model._mass_matrix(q)
-        # tau_N = M u, u = K_N g(q) - D_N qd, and its dynamic null-space part (6.12)
+        U, sv, Vt_full = full_svd(J)     # DLS of the reference acceleration, null space
+        svd = (U, sv, Vt_full[:sv.shape[0]])
+        smin = float(sv[-1])
+        # tau_N = M u, u = K_N g(q) - D_N qd, and its dynamic null-space part (6.12):
+        # M N (N^T M N)^-1 N^T M u
         if p.null_space_task == 'none':
             u = -p.null_space_damping * qd
         else:
             u = p.null_space_stiffness * self._null_space_direction(q, J, svd) \
                 - p.null_space_damping * qd
-        tau = tau + _dynamic_null_space(M, svd[2], svd[1], np.dot(M, u), u)
+        m = self.model
+        M = m._mass_matrix(q)
+        tau = np.dot(F, J)                                                 # J^T F
+        if p.dynamics == 'full':                           # M qdd_r + C qd + G (6.6)
+            qdd = dls_acceleration(J, ref.accel - jdq, p.dls, svd)
+            tau = tau + pin.rnea(m.model, m.data, q, qd, qdd)
+        elif p.dynamics == 'gravity':
+            tau = tau + pin.computeGeneralizedGravity(m.model, m.data, q)
+        N = _null_basis(sv, Vt_full)
+        if N.shape[0] == 1:                           # the usual case: one redundant DoF
+            Mn = np.dot(M, N[0])
+            tau = tau + Mn * (float(np.dot(Mn, u)) / float(np.dot(Mn, N[0])))
+        elif N.shape[0] > 1:
+            MN = np.dot(M, N.T)
+            tau = tau + np.dot(MN, _solve_spd(np.dot(N, MN), np.dot(u, MN)))
         if (np.abs(qd) > self._band).any():
             over = qd - np.minimum(np.maximum(qd, self._neg_band), self._band)
             tau = tau - np.dot(M, p.speed_limit_damping * over)
@@ -959,6 +981,12 @@ class EndpointController:
 
 # ------------------------------------------------------------------------------------------
 
+def _clip(x, lo, hi):
+    """np.clip of one float (min(max(x, lo), hi) without the builtins' call overhead)."""
+    x = lo if x < lo else x
+    return hi if x > hi else x
+
+
 def _mat(name, value, shape):
     arr = check_finite(name, value)
     if arr.shape != shape:
@@ -971,6 +999,17 @@ def _vec_checked(name, value, n):
     if arr.shape != (n,):
         raise DimensionError(f'{name} has shape {arr.shape}; expected ({n},)')
     return arr
+
+
+def _wrenches(F_r, F_m):
+    """F_r, F_m as finite float (6,) arrays or None: one screen for both, the full check and
+    its message when it trips."""
+    if F_r is not None and F_m is not None:
+        a, b = np.asarray(F_r, dtype=float), np.asarray(F_m, dtype=float)
+        if a.shape == b.shape == (6,) and math.isfinite(sum(a.tolist()) + sum(b.tolist())):
+            return a, b
+    return (None if F_r is None else _vec('wrench_ref', F_r, 6),
+            None if F_m is None else _vec('wrench_meas', F_m, 6))
 
 
 def _vec(name, value, n):

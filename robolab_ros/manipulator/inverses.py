@@ -163,6 +163,23 @@ class DLSParams:
             raise InputError(f'lambda_max must be finite and >= 0; got {self.lambda_max!r}')
 
 
+def full_svd(J):
+    """``np.linalg.svd(J)`` (full U and Vt) of a float64 2-D J, as :func:`thin_svd` (LAPACK
+    ``dgesdd`` directly, at the same cost as the thin one for a 6 x 7 Jacobian).
+
+    The rows of Vt beyond min(m, n), and those of singular values that vanish, span the null
+    space of J. The first min(m, n) rows are the thin SVD's.
+
+    Returns
+    -------
+    (U, s, Vt) with U (m, m), s (k,) descending, Vt (n, n), k = min(m, n).
+    """
+    u, s, vt, info = _lapack.dgesdd(J, compute_uv=1, full_matrices=1)
+    if info != 0:
+        return np.linalg.svd(J)
+    return u, s, vt
+
+
 def adaptive_damping(sigma_min, params=DLSParams()):
     """lambda = lambda_max (1 - (sigma_min / epsilon)^2) inside the singular region, else 0.
 

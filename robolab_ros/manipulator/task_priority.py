@@ -160,16 +160,26 @@ def manipulability_gradient(jacobian_fn, q, h=1e-6):
     return grad
 
 
-# Levi-Civita symbol as a (3, 9) matrix: (a x b)_k = sum_lm eps_klm a_l b_m
-_LEVI = np.zeros((3, 9))
-for _k, _l, _m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _LEVI[_k, 3 * _l + _m] = 1.0
-    _LEVI[_k, 3 * _m + _l] = -1.0
+# E maps the outer product J_j (x) A_j (36 entries, J row-major) of a Jacobian column
+# J_j = [v; w] and a column A_j = [a; alpha] to [w x a; v x a + w x alpha]
+_OUTER_TO_CROSSES = np.zeros((6, 36))
+for _k, _l, _m, _eps in ((0, 1, 2, 1.0), (1, 2, 0, 1.0), (2, 0, 1, 1.0),
+                         (0, 2, 1, -1.0), (1, 0, 2, -1.0), (2, 1, 0, -1.0)):
+    _OUTER_TO_CROSSES[_k, (3 + _l) * 6 + _m] += _eps                   # w x a
+    _OUTER_TO_CROSSES[3 + _k, _l * 6 + _m] += _eps                     # v x a
+    _OUTER_TO_CROSSES[3 + _k, (3 + _l) * 6 + 3 + _m] += _eps           # w x alpha
+_SUFFIX_SUMS = {}
 
 
-def _cross_columns(a, b):
-    """Column-wise cross products of two (3, k) arrays, (3, k)."""
-    return _LEVI @ (a[:, None, :] * b[None, :, :]).reshape(9, -1)
+def _suffix_sums(n):
+    """(n, n + 1): column i sums the columns j > i, the last one sums all."""
+    S = _SUFFIX_SUMS.get(n)
+    if S is None:
+        S = np.zeros((n, n + 1))
+        S[:, :n] = np.tril(np.ones((n, n)), -1)
+        S[:, n] = 1.0
+        _SUFFIX_SUMS[n] = S
+    return S
 
 
 def manipulability_gradient_serial(J, svd=None):
@@ -212,14 +222,12 @@ def manipulability_gradient_serial(J, svd=None):
         ws = w / s                                     # prod_{l != k} s_l
     else:
         ws = np.array([float(np.prod(sv[:k] + sv[k + 1:])) for k in range(len(sv))])
-    A = (U * ws) @ Vt                                  # w (J J^T)^-1 J = w J^+T, (6, n)
-    Jv, Jw, Av = J[:3], J[3:], A[:3]
-    X = _cross_columns(np.concatenate((Jv, Jw, Av), axis=1),
-                       np.concatenate((Av, A[3:], Jw), axis=1))
-    # cumulative sums over j of P_j = v_j x a_j + w_j x alpha_j and Q_j = a_j x w_j
-    C = np.cumsum(np.concatenate((X[:, :n] + X[:, n:2 * n], X[:, 2 * n:])), axis=1)
-    S = np.concatenate((C[3:], C[:3, -1:] - C[:3]))  # [sum_{j<=i} Q_j; sum_{j>i} P_j]
-    return (J * S).sum(axis=0)
+    A = np.dot(U * ws, Vt)                             # w (J J^T)^-1 J = w J^+T, (6, n)
+    # rows [w_j x a_j; P_j], P_j = v_j x a_j + w_j x alpha_j, for every column j at once
+    Y = np.dot(_OUTER_TO_CROSSES, (J[:, None, :] * A[None, :, :]).reshape(36, n))
+    W = np.dot(Y, _suffix_sums(n))          # sums over j > i, and over all j (last column)
+    # sum_{j<=i} a_j x w_j = sum_{j>i} w_j x a_j - sum_j w_j x a_j
+    return (J * W[:, :n]).sum(axis=0) - np.dot(W[:3, n], J[:3])
 
 
 def _vec(name, value, n):
