@@ -94,6 +94,21 @@ def test_endpoint_state_is_fk_jacobian_and_drift_of_one_pass():
         tool.endpoint_state(np.zeros(7), np.zeros(6))
 
 
+def test_manipulability_gradient_from_the_kinematic_hessian():
+    """Against central differences of w(q) = sqrt(det(J J^T)) of pinocchio's Jacobians, on
+    the pinocchio Hessian path and on the closed-form fallback."""
+    from robolab_ros.manipulator.task_priority import manipulability_gradient
+    tool = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME, tool_offset=[0.0, 0.02, 0.1])
+    rng = np.random.default_rng(6)
+    for q in tool.random_configuration(rng, 4):
+        ref = manipulability_gradient(tool.jacobian, q)
+        np.testing.assert_allclose(tool.manipulability_gradient(q), ref, atol=1e-8)
+        assert tool._hessian_layout in ('raw', 'logical', False)
+        layout, tool._hessian_layout = tool._hessian_layout, False
+        np.testing.assert_allclose(tool.manipulability_gradient(q), ref, atol=1e-8)
+        tool._hessian_layout = layout
+
+
 def test_tool_offset_moves_endpoint_and_jacobian():
     off = np.array([0.01, -0.02, 0.1])
     plain = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)

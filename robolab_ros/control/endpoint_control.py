@@ -44,8 +44,9 @@ Pure numpy / pinocchio: the ``endpoint_controller`` node converts messages and c
 
 The tick is built for a 500 Hz loop (well under 100 us, ``bench/bench_endpoint.py``): one
 pinocchio pass gives T, J (and Jdot qd) (:meth:`RobotModel.endpoint_state`), one SVD of J
-serves the DLS inverse, its projector and the manipulability gradient (closed form,
-:func:`~robolab_ros.manipulator.task_priority.manipulability_gradient_serial`), gains and limits
+serves the DLS inverse, the kinematic projector, the null space of the dynamic one and the
+manipulability gradient (from pinocchio's kinematic Hessian,
+:meth:`RobotModel.manipulability_gradient`), gains and limits
 are checked once in :class:`EndpointControlParams` and references once when they are built,
 and the per-tick inputs get a cheap screen (shape and a finite sum) with the full check and
 its message only when the screen trips.
@@ -63,7 +64,6 @@ from scipy.linalg import lapack as _lapack
 from robolab_ros import rotations
 from robolab_ros.errors import DimensionError, InputError, check_finite
 from robolab_ros.manipulator.inverses import DLSParams, adaptive_damping, full_svd, thin_svd
-from robolab_ros.manipulator.task_priority import manipulability_gradient_serial
 
 MODES = ('joint', 'endpoint_position', 'endpoint_force')
 INTERFACES = ('position', 'velocity', 'effort')
@@ -768,9 +768,12 @@ class EndpointController:
         self._law = law
         self._force = law in ('3.6', '3.7')
         self._full = law in ('3.5', '3.6') and params.dynamics == 'full'
-        self._axes = params.force_axes.copy()
+        self._force_idx = [i for i in range(6) if params.force_axes[i]]
+        self._force_gain = params.force_gain.tolist()
+        self._force_damping = params.force_damping.tolist()
         self._band = 0.8 * params.max_joint_velocity
         self._neg_band = -self._band
+        self._band_l = self._band.tolist()
         self._vmax = params.max_joint_velocity.tolist()
         self._amax = params.max_joint_acceleration.tolist()
         self._lower, self._upper = model.lower.tolist(), model.upper.tolist()
@@ -807,8 +810,10 @@ class EndpointController:
             return self.params.posture - q
         if task == 'joint_limits':
             return (self._mid - q) * self._limit_weight
-        if task == 'manipulability':                      # dw/dq in closed form
-            return manipulability_gradient_serial(J, svd)
+        if task == 'manipulability':                      # dw/dq, pinocchio's dJ/dq
+            if svd is None:
+                svd = thin_svd(J)
+            return self.model._manipulability_gradient(q, J, svd)
         return np.zeros(self.n)
 
     # -- the tick -----------------------------------------------------------------------
@@ -854,18 +859,27 @@ class EndpointController:
             return self._velocity_law(law, q, dt, reference, T, J, twist, e, F_r, F_m)
         return self._torque_law(law, q, qd, reference, T, J, jdq, twist, e, F_r, F_m)
 
-    def _force_error(self, F_r, F_m):
-        """F_r - F_m, with None for a zero wrench."""
-        if F_m is None:
-            return np.zeros(6) if F_r is None else F_r
-        return -F_m if F_r is None else F_r - F_m
+    def _on_force_axes(self, x, F_r, F_m, twist):
+        """Overwrite the force axes S of ``x`` (in place, 6 floats): K_F (F_r - F_m) (3.16)
+        without ``twist``, F_r + K_F (F_r - F_m) - D_F xd (3.13) with it; a None wrench is
+        zero."""
+        fr = [0.0] * 6 if F_r is None else F_r.tolist()
+        fm = [0.0] * 6 if F_m is None else F_m.tolist()
+        kf = self._force_gain
+        if twist is None:
+            for i in self._force_idx:
+                x[i] = kf[i] * (fr[i] - fm[i])
+        else:
+            tw, df = twist.tolist(), self._force_damping
+            for i in self._force_idx:
+                x[i] = fr[i] + kf[i] * (fr[i] - fm[i]) - df[i] * tw[i]
 
     def _velocity_law(self, law, q, dt, ref, T, J, twist, e, F_r, F_m):
         p = self.params
         limited = []
         xdot = ref.twist + p.kp * e                           # (3.8), tracking form
         if law == '3.7':                                      # (3.16) corrected
-            xdot = np.where(self._axes, p.force_gain * self._force_error(F_r, F_m), xdot)
+            self._on_force_axes(xdot, F_r, F_m, None)
         scale = _norm_scales(xdot, p.max_linear_speed, p.max_angular_speed)
         if scale is not None:
             xdot = xdot * scale
@@ -912,46 +926,49 @@ class EndpointController:
         p = self.params
         limited = []
         F = p.stiffness * e - p.damping * (twist - ref.twist)            # (6.7), tracking
-        if law == '3.6':
-            F_r6 = np.zeros(6) if F_r is None else F_r
-            F_force = F_r6 + p.force_gain * self._force_error(F_r, F_m) \
-                - p.force_damping * twist                                  # (3.13)
-            F = np.where(self._axes, F_force, F)
+        if law == '3.6':                                                   # (3.13)
+            self._on_force_axes(F, F_r, F_m, twist)
         scale = _norm_scales(F, p.max_force, p.max_torque)
         if scale is not None:
             F = F * scale
             limited.append('task_force')
         U, sv, Vt_full = full_svd(J)     # DLS of the reference acceleration, null space
-        svd = (U, sv, Vt_full[:sv.shape[0]])
-        smin = float(sv[-1])
+        Vt = Vt_full[:sv.shape[0]]
+        s_max, smin = sv[0], float(sv[-1])
+        lam = adaptive_damping(smin, p.dls)
         # tau_N = M u, u = K_N g(q) - D_N qd, and its dynamic null-space part (6.12):
         # M N (N^T M N)^-1 N^T M u
         if p.null_space_task == 'none':
             u = -p.null_space_damping * qd
         else:
-            u = p.null_space_stiffness * self._null_space_direction(q, J, svd) \
+            u = p.null_space_stiffness * self._null_space_direction(q, J, (U, sv, Vt)) \
                 - p.null_space_damping * qd
         m = self.model
         M = m._mass_matrix(q)
         tau = np.dot(F, J)                                                 # J^T F
         if p.dynamics == 'full':                           # M qdd_r + C qd + G (6.6)
-            qdd = dls_acceleration(J, ref.accel - jdq, p.dls, svd)
+            # qdd_r = J^+_DLS (xdd_r - Jdot qd): dls_acceleration's arithmetic
+            if smin <= 1e-12 * s_max and lam == 0.0:
+                raise InputError(f'J is singular (sigma_min {smin:.3e}) and lambda_max is '
+                                 f'0: no damped solution; give DLSParams a lambda_max > 0')
+            d = 1.0 / sv if lam == 0.0 else sv / (sv * sv + lam)
+            qdd = np.dot(d * np.dot(ref.accel - jdq, U), Vt)
             tau = tau + pin.rnea(m.model, m.data, q, qd, qdd)
         elif p.dynamics == 'gravity':
             tau = tau + pin.computeGeneralizedGravity(m.model, m.data, q)
         N = _null_basis(sv, Vt_full)
         if N.shape[0] == 1:                           # the usual case: one redundant DoF
-            Mn = np.dot(M, N[0])
-            tau = tau + Mn * (float(np.dot(Mn, u)) / float(np.dot(Mn, N[0])))
+            n_ = N[0]
+            Mn = np.dot(M, n_)
+            tau = tau + Mn * (np.dot(Mn, u) / np.dot(Mn, n_))
         elif N.shape[0] > 1:
             MN = np.dot(M, N.T)
             tau = tau + np.dot(MN, _solve_spd(np.dot(N, MN), np.dot(u, MN)))
-        if (np.abs(qd) > self._band).any():
+        if any([x > b or x < -b for x, b in zip(qd.tolist(), self._band_l)]):
             over = qd - np.minimum(np.maximum(qd, self._neg_band), self._band)
             tau = tau - np.dot(M, p.speed_limit_damping * over)
             limited.append('joint_velocity')
-        return EndpointCommand(tau, T, twist, e, adaptive_damping(smin, p.dls), smin,
-                               tuple(limited))
+        return EndpointCommand(tau, T, twist, e, lam, smin, tuple(limited))
 
     def dynamics_torque(self, q, qd, J, ref, svd=None):
         """tau_dyn of (6.6) for the configured ``dynamics``, N m."""

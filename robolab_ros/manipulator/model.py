@@ -16,6 +16,8 @@ method                  what                                      notes' equatio
 ``coriolis_matrix``     C(q, qd) with C qd the Coriolis/centrif.  (6.5)
 ``rnea``                tau = M qdd + C qd + G (inverse dyn.)     (6.5), (6.6)
 ``aba``                 qdd = M^-1 (tau - C qd - G) (forward)     (6.8)
+``manipulability_``     dw/dq of w = sqrt(det(J J^T)) from the    (5.1)
+``gradient``            kinematic Hessian dJ/dq
 ======================  ========================================  ================
 
 :meth:`endpoint_state` is the per-tick form of a controller: T_base_tip, J and Jdot qd from one
@@ -36,6 +38,8 @@ import numpy as np
 import pinocchio as pin
 
 from robolab_ros.errors import DimensionError, InputError
+from robolab_ros.manipulator.inverses import thin_svd
+from robolab_ros.manipulator.task_priority import manipulability_gradient_serial
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -112,6 +116,7 @@ class RobotModel:
         self._shape = (self.nq,)
         self._zeros = np.zeros(self.nq)
         self._crba_full = self._crba_fills_both_triangles()
+        self._hessian_layout = None             # probed on first use, see _read_hessian
         self._frame_ids = {}
         self._joint_frame_ids = [model.getFrameId(n, pin.FrameType.JOINT)
                                  for n in self.joint_names]
@@ -272,6 +277,70 @@ class RobotModel:
         q = self._vec('q', q)
         return pin.computeFrameJacobian(self.model, self.data, q, fid,
                                         pin.LOCAL_WORLD_ALIGNED)
+
+    def manipulability_gradient(self, q):
+        """dw/dq of Yoshikawa's w(q) = sqrt(det(J J^T)) of the endpoint Jacobian, (nq,).
+
+        Jacobi's formula dw/dq_i = w tr(J^+ dJ/dq_i) with pinocchio's kinematic Hessian
+        dJ/dq (``computeJointKinematicHessians``), w J^+T from the SVD of J; the closed form
+        :func:`~robolab_ros.manipulator.task_priority.manipulability_gradient_serial` where
+        the Hessian cannot be read (see :meth:`_read_hessian`). ``qdot_N = k dw/dq`` moves
+        the arm away from singularities in the null space (5.1).
+        """
+        q = self._vec('q', q)
+        J = self._endpoint_state(q, None)[1]
+        return self._manipulability_gradient(q, J, thin_svd(J))
+
+    def _manipulability_gradient(self, q, J, svd):
+        """:meth:`manipulability_gradient` of a checked q, its Jacobian J and thin SVD."""
+        if self._hessian_layout is None:
+            self._hessian_layout = self._probe_hessian_layout()
+        if self._hessian_layout is False:
+            return manipulability_gradient_serial(J, svd)
+        U, s, Vt = svd
+        sv = s.tolist()
+        if sv[-1] > 0.0:
+            w = 1.0
+            for x in sv:
+                w *= x
+            ws = w / s                                     # prod_{l != k} s_l
+        else:
+            ws = np.array([float(np.prod(sv[:k] + sv[k + 1:])) for k in range(len(sv))])
+        A = np.dot(U * ws, Vt)                             # w J^+T
+        return self._read_hessian(q, A, self._hessian_layout)
+
+    def _read_hessian(self, q, A, layout):
+        """sum_kj A_kj dJ_kj/dq_i from pinocchio's frame kinematic Hessian at q. pinocchio 4's
+        Python binding hands the column-major (6, nv, nv) tensor over as a C-ordered array
+        of the same shape ('raw': the memory is [i][j][k]); a binding with proper strides
+        gives H[k, j, i] ('logical')."""
+        model, data, n = self.model, self.data, self.nq
+        pin.computeJointKinematicHessians(model, data, q)        # FK and joint Jacobians too
+        H = pin.getFrameKinematicHessian(model, data, self.tip_frame_id,
+                                         pin.LOCAL_WORLD_ALIGNED)
+        if layout == 'raw':
+            return np.dot(H.reshape(n, 6 * n), A.T.ravel())
+        return np.einsum('kji,kj->i', H, A)
+
+    def _probe_hessian_layout(self):
+        """Which reading of the kinematic Hessian matches the closed-form gradient at a
+        configuration inside the limits: 'raw', 'logical', or False (use the closed form)."""
+        lo = np.where(np.isfinite(self.lower), self.lower, -1.0)
+        hi = np.where(np.isfinite(self.upper), self.upper, 1.0)
+        q = lo + (hi - lo) * np.linspace(0.35, 0.65, self.nq)
+        J = self._endpoint_state(q, None)[1]
+        U, s, Vt = thin_svd(J)
+        ref = manipulability_gradient_serial(J, (U, s, Vt))
+        A = np.dot(U * (np.prod(s) / s), Vt) if s[-1] > 0 else None
+        scale = max(float(np.abs(ref).max()), 1e-12)
+        for layout in ('raw', 'logical'):
+            try:
+                got = self._read_hessian(q, A, layout)
+            except (RuntimeError, ValueError, TypeError):
+                continue
+            if A is not None and np.allclose(got, ref, rtol=0.0, atol=1e-9 * scale):
+                return layout
+        return False
 
     def joint_positions(self, q):
         """Origins of every joint and of the endpoint in the base frame, (nq + 1, 3), m."""
