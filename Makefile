@@ -3,7 +3,7 @@
 PY := .venv/bin/python
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: setup demo test bench sample-bags clean-venv
+.PHONY: setup demo test test-fast lint bench sample-bags clean-venv
 
 setup:
 	@./tools/bootstrap.sh
@@ -11,8 +11,16 @@ setup:
 demo: setup
 	$(PY) -m robolab_ros.launch.demo
 
-test: setup
+# everything: the linter, then every test (graph tests start real processes: ~10 min)
+test: setup lint
 	$(PY) -m pytest -q
+
+# the unit tests and docstring examples only (no processes, no DDS): under a minute
+test-fast: setup
+	$(PY) -m pytest -q -m 'not graph'
+
+lint: setup
+	$(PY) -m ruff check .
 
 bench: setup
 	$(PY) -m bench

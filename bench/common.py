@@ -21,7 +21,10 @@ class Table:
     def render(self):
         cells = [[str(c) for c in self.columns]] + [[_fmt(v) for v in r] for r in self.rows]
         widths = [max(len(row[i]) for row in cells) for i in range(len(self.columns))]
-        line = lambda row: '| ' + ' | '.join(c.ljust(w) for c, w in zip(row, widths)) + ' |'
+
+        def line(row):
+            return '| ' + ' | '.join(c.ljust(w) for c, w in zip(row, widths)) + ' |'
+
         out = [f'### {self.title}', '', line(cells[0]),
                '|' + '|'.join('-' * (w + 2) for w in widths) + '|']
         out += [line(r) for r in cells[1:]]

@@ -398,10 +398,3 @@ def test_bad_inputs():
         fit_understeer_gradient([0.1, 0.2], [10.0], [5.0, 6.0], 2.6)
     with pytest.raises(InputError, match='delta'):
         ackermann_wheel_angles(2.0, 2.6, 1.5)
-
-
-def test_module_example():
-    import doctest
-
-    import robolab_ros.vehicle.bicycle as mod
-    assert doctest.testmod(mod).failed == 0

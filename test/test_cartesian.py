@@ -116,14 +116,6 @@ def test_limits_duration_and_custom_profile():
 
 # ------------------------------------------------------------------------------ IK on the iiwa
 
-@pytest.fixture(scope='module')
-def iiwa():
-    pytest.importorskip('pinocchio')
-    from robolab_ros.manipulator.model import RobotModel
-    from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
-
-
 Q_A = np.array([0.2, 0.5, -0.3, -1.2, 0.4, 0.8, 0.1])
 
 

@@ -125,7 +125,8 @@ def test_bad_commands_are_dropped_and_last_valid_kept():
         msgs = probe.messages('/joint_states')
         assert len(msgs) > 100, 'the plant keeps running'
         q = np.array([m.position for m in msgs])
-        assert np.max(np.abs(q - target)) < 2e-3, 'the arm stays where the last valid command put it'
+        assert np.max(np.abs(q - target)) < 2e-3, \
+            'the arm stays where the last valid command put it'
         assert plant.poll() is None
     finally:
         code, out = stop(plant)

@@ -440,10 +440,3 @@ def test_path_validation():
         LateralLQRParams(speeds=(2.0, 1.0))
     with pytest.raises(InputError):
         path_steer(PathControllerParams(1, 1, 1, 0, 0.5), 0.0, 0.0, float('inf'), 1.0)
-
-
-def test_module_example():
-    import doctest
-
-    import robolab_ros.vehicle.lateral as mod
-    assert doctest.testmod(mod).failed == 0

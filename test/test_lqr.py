@@ -137,10 +137,3 @@ def test_weight_and_shape_errors():
         lqr(A_DI, np.ones((3, 1)), np.eye(2), [[1.0]])
     with pytest.raises(InputError, match='finite'):
         lqr(A_DI, B_DI, np.eye(2) * np.nan, [[1.0]])
-
-
-def test_docstring_example():
-    import doctest
-    from robolab_ros.control import lqr as mod
-    res = doctest.testmod(mod)
-    assert res.attempted > 0 and res.failed == 0

@@ -316,7 +316,10 @@ def test_critically_damped_rise_time_closed_form():
     wn = 3.0
     t = np.linspace(0, 10, 20001)
     y = 1 - np.exp(-wn * t) * (1 + wn * t)
-    f = lambda x, lv: 1 - math.exp(-x) * (1 + x) - lv
+
+    def f(x, lv):
+        return 1 - math.exp(-x) * (1 + x) - lv
+
     ref = (brentq(f, 1e-9, 50, args=(0.9,)) - brentq(f, 1e-9, 50, args=(0.1,))) / wn
     sm = lti.step_metrics(t, y, final_value=1.0)
     assert sm.rise_time == pytest.approx(ref, rel=1e-4)
@@ -514,11 +517,3 @@ def test_nyquist_points():
     w = np.linspace(0.01, 10, 50)
     _, H = sig.freqresp((L.num, L.den), w)
     assert np.allclose(lti.nyquist(L, w), H)
-
-
-def test_docstring_examples():
-    import doctest
-    from robolab_ros.control import pid, tuning
-    for mod in (lti, pid, tuning):
-        res = doctest.testmod(mod)
-        assert res.attempted > 0 and res.failed == 0

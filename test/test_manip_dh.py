@@ -8,13 +8,8 @@ from robolab_ros.errors import DimensionError, InputError
 from robolab_ros.manipulator.dh import (DHChain, DHLink, dh_modified, dh_standard,
                                         iiwa_dh_chain, standard_to_modified)
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, iiwa_urdf_path
+from robolab_ros.robots import IIWA_JOINTS
 from robolab_ros.rotations import make_transform, rot_x, rot_z
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
 
 
 def _trans(x=0.0, y=0.0, z=0.0):

@@ -5,25 +5,13 @@ import pytest
 
 from robolab_ros.errors import DimensionError, InputError
 from robolab_ros.manipulator.dynamics import ArmSimulator, forward_dynamics, simulate
-from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.manipulator.planar import (Planar2DofParams, planar_coriolis,
                                             planar_coriolis_matrix, planar_energy,
                                             planar_forward_dynamics, planar_gravity,
                                             planar_inverse_dynamics, planar_jacobian,
                                             planar_mass_matrix)
-from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path, planar_2dof_urdf_path
 
 P = Planar2DofParams()
-
-
-@pytest.fixture(scope='module')
-def arm2():
-    return RobotModel.from_urdf(planar_2dof_urdf_path(), 'tip')
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
 
 
 def test_closed_form_equals_pinocchio_on_the_urdf(arm2):

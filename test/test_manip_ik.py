@@ -7,18 +7,8 @@ from robolab_ros.errors import DimensionError, InputError
 from robolab_ros.manipulator.dh import iiwa_dh_chain
 from robolab_ros.manipulator.ik import IKResult, solve_ik
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path, planar_2dof_urdf_path
+from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
 from robolab_ros.rotations import make_transform, rot_x, rotation_vector
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
-
-
-@pytest.fixture(scope='module')
-def arm2():
-    return RobotModel.from_urdf(planar_2dof_urdf_path(), 'tip')
 
 
 def _true_errors(model, q, T):

@@ -4,14 +4,7 @@ import numpy as np
 import pytest
 
 from robolab_ros.manipulator.dh import DHChain, DHLink, iiwa_dh_chain
-from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
 from robolab_ros.rotations import make_transform, rot_x, rotation_vector
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
 
 
 def _fd_jacobian(fk, q, h=1e-6):

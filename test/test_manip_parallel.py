@@ -1,21 +1,13 @@
 """Parallel robots (5.2), (5.3): Gruebler examples, planar legged platform IK and FK."""
 
-import doctest
 
 import numpy as np
 import pytest
 
 from robolab_ros.errors import DimensionError, InputError
-from robolab_ros.manipulator import parallel
 from robolab_ros.manipulator.parallel import (PLANAR, PRISMATIC, REVOLUTE, SPATIAL,
                                               SPHERICAL, UNIVERSAL, PlanarLeggedPlatform,
                                               PlatformPose, grubler, planar_legged_mobility)
-
-
-def test_doctests():
-    result = doctest.testmod(parallel, raise_on_error=False)
-    assert result.attempted >= 2 and result.failed == 0
-
 
 def test_grubler_examples():
     assert grubler(PLANAR, 4, [REVOLUTE] * 4) == 1                       # four-bar

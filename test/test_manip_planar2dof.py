@@ -1,12 +1,10 @@
 """The notes' planar 2-DoF arm (4.1)-(4.5): FK, Jacobian, IK with both elbows, the URDF."""
 
-import doctest
 
 import numpy as np
 import pytest
 
 from robolab_ros.errors import DimensionError, InputError
-from robolab_ros.manipulator import planar
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.manipulator.planar import (OutOfReachError, Planar2DofParams, planar_elbow,
                                             planar_fk, planar_ik, planar_ik_both,
@@ -14,12 +12,6 @@ from robolab_ros.manipulator.planar import (OutOfReachError, Planar2DofParams, p
 from robolab_ros.robots import PLANAR_2DOF_JOINTS, planar_2dof_urdf_path
 
 P = Planar2DofParams()
-
-
-def test_doctests():
-    result = doctest.testmod(planar, raise_on_error=False)
-    assert result.attempted >= 2 and result.failed == 0
-
 
 def test_fk_known_configurations():
     np.testing.assert_allclose(planar_fk([0, 0]), [P.l1 + P.l2, 0], atol=1e-15)

@@ -5,7 +5,6 @@ import pytest
 
 from robolab_ros.errors import DimensionError, InputError
 from robolab_ros.manipulator.dynamics import simulate
-from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.manipulator.planar import (planar_fk, planar_forward_dynamics, planar_gravity,
                                             planar_jacobian)
 from robolab_ros.manipulator.task_dynamics import (Admittance, Impedance,
@@ -16,12 +15,6 @@ from robolab_ros.manipulator.task_dynamics import (Admittance, Impedance,
                                                    dynamic_task_priority_torque,
                                                    dynamically_consistent_inverse,
                                                    task_space_inertia, task_torque)
-from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
 
 
 def test_cartesian_impedance_force_6_7():

@@ -150,10 +150,3 @@ def test_bad_arguments():
         mpc.solve([np.nan, 0.0])
     with pytest.raises(DimensionError, match='x0 has 3 values'):
         mpc.solve([0.0, 0.0, 0.0])
-
-
-def test_docstring_example():
-    import doctest
-    from robolab_ros.control import mpc as mod
-    res = doctest.testmod(mod)
-    assert res.attempted > 0 and res.failed == 0

@@ -7,7 +7,6 @@ for intrinsic, lower case for extrinsic (ours: lower case plus ``extrinsic=``).
 Tolerance: 1e-12 everywhere unless a comment says why a point needs more.
 """
 
-import doctest
 import warnings
 
 import numpy as np
@@ -50,15 +49,6 @@ def same_rotation_quat(q1, q2):
     q1, q2 = np.atleast_2d(q1), np.atleast_2d(q2)
     return np.minimum(np.abs(q1 - q2).max(-1), np.abs(q1 + q2).max(-1)).max()
 
-
-# ----------------------------------------------------------------------------------------------
-# worked examples in the docstrings
-# ----------------------------------------------------------------------------------------------
-
-def test_docstring_examples():
-    res = doctest.testmod(rot, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert res.attempted >= 40
-    assert res.failed == 0
 
 
 # ----------------------------------------------------------------------------------------------

@@ -8,8 +8,6 @@ import numpy as np
 import pytest
 
 from robolab_ros import rotations
-from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
 from robolab_ros.trajectories.execution import (RawTrajectory, TrajectoryExecutor,
                                                 validate_trajectory)
 from robolab_ros.trajectories.generation import (PROFILES, GeneratorLimits,
@@ -24,11 +22,6 @@ GOAL = np.array([0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5])
 GOAL2 = np.array([-0.4, 0.5, 0.3, -1.5, 0.0, 0.5, -0.5])
 V, A, JK = 1.0, 2.0, 10.0
 TICK = 0.002
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
 
 
 def limits():

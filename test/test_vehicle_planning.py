@@ -244,10 +244,3 @@ def test_point_in_body_and_curvature_limit():
     assert point_in_body((1.0, 1.0, np.pi / 2), (1.0, 3.0)) == pytest.approx((2.0, 0.0))
     assert point_in_body((0.0, 0.0, np.pi / 2), (1.0, 0.0)) == pytest.approx((0.0, -1.0))
     assert max_curvature_for(0.325, 0.6) == pytest.approx(math.tan(0.6) / 0.325)
-
-
-def test_module_example_runs():
-    import doctest
-
-    import robolab_ros.vehicle.planning as mod
-    assert doctest.testmod(mod).failed == 0

@@ -307,10 +307,3 @@ def test_bad_inputs():
         forward_kinematics(bike, [1.0, 1.0], beta_s=[0.1, 0.2])
     with pytest.raises(InputError):
         WheelConfiguration([])
-
-
-def test_module_example():
-    import doctest
-
-    import robolab_ros.vehicle.wheels as mod
-    assert doctest.testmod(mod, optionflags=doctest.ELLIPSIS).failed == 0

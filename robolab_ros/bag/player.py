@@ -7,8 +7,9 @@ the CDR bytes stored in the bag (``Publisher.publish(bytes)`` publishes raw in r
 ``wall0 + (t - t_start) / rate``. Before the first message the player waits, up to
 ``wait_for_subscribers`` seconds, until each of its publishers has a matched subscription, so
 a listener started first misses nothing (the player applies the project's Fast DDS profile,
-:mod:`robolab_ros.dds`, so it discovers a running listener within about 0.1 s). ``/clock`` (``rosgraph_msgs/Clock``) is published
-at ``clock_hz`` with the bag time when asked. The player exits at the end of the bag unless
+:mod:`robolab_ros.dds`, so it discovers a running listener within about 0.1 s).
+``/clock`` (``rosgraph_msgs/Clock``) is published at ``clock_hz`` with the bag time when
+asked. The player exits at the end of the bag unless
 looping, after its reliable publishers' messages are acknowledged.
 
 Publishing needs no executor (DDS delivers from its own threads), so the player does not spin.

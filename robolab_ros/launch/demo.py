@@ -79,7 +79,11 @@ def run_scenario(sc, log_dir, record=None):
     goal_pub = node.create_publisher(JointState, '/goal_joints', 10)
     executor = make_executor(ctx)
     executor.add_node(node)
-    sim_now = lambda: states[-1][1].header.stamp.sec + states[-1][1].header.stamp.nanosec * 1e-9
+
+    def sim_now():
+        stamp = states[-1][1].header.stamp
+        return stamp.sec + stamp.nanosec * 1e-9
+
     deadline = time.monotonic() + sc.timeout
     with open(log_path, 'w') as log:
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,

@@ -2,8 +2,8 @@
 
 Every scenario starts ``robolab launch manipulator --duration S --set /**.mode=...`` on a free
 ROS domain (log in ``out/demo_endpoint_<scenario>.log``), the plant at real time, gives the
-goal from this process and computes the metric from the plant's own topics (``/joint_states`` through
-pinocchio's FK, the wrist force/torque sensor):
+goal from this process and computes the metric from the plant's own topics (``/joint_states``
+through pinocchio's FK, the wrist force/torque sensor):
 
 - a Cartesian straight line at 0.2 m/s, position- (3.4) and torque-controlled (3.5, full
   dynamics): RMS position error along the line;

@@ -93,7 +93,8 @@ class NodeDiagnostics:
         self._last = time.monotonic()
         self.last_status = None
         if timer:
-            node.create_timer(PERIOD_S, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            node.create_timer(PERIOD_S, self.publish,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- what nodes record -----------------------------------------------------------------
     def rate(self, name):
