@@ -84,6 +84,29 @@ def test_effort_laws_against_pinocchio_rnea(iiwa):
                                atol=1e-9)
 
 
+def test_effort_laws_against_crba_coriolis_and_gravity_and_without_rnea(iiwa):
+    """Computed torque M a + C qd + G and inertia-weighted PD G + M a from pinocchio's CRBA,
+    Coriolis matrix and gravity (not RNEA), on the RNEA path and on a model that offers only
+    gravity, mass_matrix and nonlinear_effects."""
+    class NoRnea:
+        def __init__(self, model):
+            self.gravity, self.mass_matrix = model.gravity, model.mass_matrix
+            self.nonlinear_effects = model.nonlinear_effects
+
+    rng = np.random.default_rng(4)
+    q = READY + rng.normal(0, 0.2, 7)
+    qd = rng.normal(0, 0.5, 7)
+    q_d, qd_d, qdd_d = q + rng.normal(0, 0.05, 7), rng.normal(0, 0.5, 7), rng.normal(0, 1, 7)
+    e, e_dot = q_d - q, qd_d - qd
+    M, C, G = iiwa.mass_matrix(q), iiwa.coriolis_matrix(q, qd), iiwa.gravity(q)
+    expected = {'computed_torque': M @ (qdd_d + 20 * e_dot + 100 * e) + C @ qd + G,
+                'inertia_pd': G + M @ (20 * e_dot + 100 * e)}
+    for law, tau in expected.items():
+        for model in (iiwa, NoRnea(iiwa)):
+            c = JointTrackingController(params('effort', law), model)
+            np.testing.assert_allclose(c.update(q_d, qd_d, qdd_d, q, qd, DT), tau, atol=1e-9)
+
+
 # --------------------------------------------------------------------------- reference model
 
 def test_reference_model_passes_a_consistent_trajectory_and_shapes_a_step():

@@ -53,14 +53,18 @@ joints. The inertia-weighted laws stay stable at omega_n = 100 rad/s with two ti
 delay. Use 'pd_gravity' near the pose its gains were scaled for, and the inertia-weighted
 laws for motion.
 
-Pure numpy; the ``joint_controller`` node converts messages and calls :meth:`update`.
+Pure numpy; the ``joint_controller`` node converts messages and calls :meth:`update`. A tick
+is a few microseconds of numpy and one pinocchio call: the effort laws are each one inverse
+dynamics evaluation where the model offers ``rnea`` (computed torque is RNEA(q, qd, a),
+inertia-weighted PD + G is RNEA(q, 0, a)), and the per-tick inputs get a cheap screen (shape
+and a finite sum) with the full check and its message only when it trips.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from robolab_ros.control.pid import PID
 from robolab_ros.errors import DimensionError, InputError, check_finite
 
 INTERFACES = ('position', 'velocity', 'effort')
@@ -156,6 +160,7 @@ class ReferenceModel:
             raise InputError(f'omega_n must be >= 0 rad/s; got {self.omega_n.tolist()}')
         self.kp, self.kd = second_order_gains(self.omega_n, zeta)
         self.on = self.omega_n > 0
+        self._all_on = bool(self.on.all())
         self.reset()
 
     def reset(self):
@@ -170,14 +175,22 @@ class ReferenceModel:
     def update(self, q_d, qd_d, qdd_d, dt):
         """Advance one tick of ``dt`` s -> (r, r_dot, r_ddot) at the desired state's time."""
         q_d, qd_d, qdd_d = (np.asarray(x, dtype=float) for x in (q_d, qd_d, qdd_d))
+        self._advance(q_d, qd_d, qdd_d, dt)
+        return self.r.copy(), self.r_dot.copy(), self.a.copy()
+
+    def _advance(self, q_d, qd_d, qdd_d, dt):
+        """:meth:`update` of float arrays, the state updated in place of copies returned."""
         if self.r is None:
             self.r, self.r_dot = q_d.copy(), qd_d.copy()
         else:
             a = self.a
-            self.r = np.where(self.on, self.r + self.r_dot * dt + 0.5 * a * dt * dt, q_d)
-            self.r_dot = np.where(self.on, self.r_dot + a * dt, qd_d)
-        self.a = np.where(self.on, self._acceleration(q_d, qd_d, qdd_d), qdd_d)
-        return self.r.copy(), self.r_dot.copy(), self.a.copy()
+            r = self.r + self.r_dot * dt + a * (0.5 * dt * dt)
+            r_dot = self.r_dot + a * dt
+            if not self._all_on:
+                r, r_dot = np.where(self.on, r, q_d), np.where(self.on, r_dot, qd_d)
+            self.r, self.r_dot = r, r_dot
+        a = self._acceleration(q_d, qd_d, qdd_d)
+        self.a = a if self._all_on else np.where(self.on, a, qdd_d)
 
 
 class JointTrackingController:
@@ -198,48 +211,79 @@ class JointTrackingController:
         self.params = params
         self.model = model
         self.n = params.n
-        # the I term of the PID (conditional integration); P and D (on the measured velocity
-        # error, no differencing) are added in update
-        self.integrator = PID(0.0, params.ki, 0.0)
+        # the I term of the PID (conditional integration, output units): I += Ki e dt, e
+        # zeroed where the reference moves; P and D (on the measured velocity error, no
+        # differencing) are added in update
         self.reference = ReferenceModel(params.reference_omega_n, params.reference_zeta)
+        self._rnea = getattr(model, 'rnea', None)          # one call per effort tick
+        self._zeros = np.zeros(self.n)
+        self._shape = (self.n,)
+        # terms that are zero for every joint are skipped (adding 0 changes nothing)
+        self._integrate = bool(np.any(params.ki != 0))
+        self._conditional = bool(np.isfinite(params.integrate_below))
+        self._use_kd = bool(np.any(params.kd != 0))
+        self.reset()
 
     def reset(self):
         """Clear the integrator and the reference model."""
-        self.integrator.reset()
+        self.integral = np.zeros(self.n)
         self.reference.reset()
 
     def _vec(self, name, v):
+        arr = np.asarray(v, dtype=float)
+        if arr.shape == (self.n,) and math.isfinite(sum(arr.tolist())):
+            return arr                                    # the per-tick screen
         v = check_finite(name, v)
         if v.shape != (self.n,):
             raise DimensionError(f'{name} has shape {v.shape}; expected ({self.n},)')
         return v
 
+    def _inputs(self, q_d, qd_d, qdd_d, q, qd):
+        """The five inputs as float (n,) arrays, checked: one screen for all (shapes and a
+        finite sum), the per-argument check and its message when it trips."""
+        arrays = [np.asarray(x, dtype=float) for x in (q_d, qd_d, qdd_d, q, qd)]
+        shape = self._shape
+        if all(a.shape == shape for a in arrays) and \
+                math.isfinite(sum(sum(a.tolist()) for a in arrays)):
+            return arrays
+        return [self._vec(name, v) for name, v in
+                zip(('q_d', 'qd_d', 'qdd_d', 'q', 'qd'), (q_d, qd_d, qdd_d, q, qd))]
+
     def update(self, q_d, qd_d, qdd_d, q, qd, dt):
         """One tick: desired q_d (rad), qd_d (rad/s), qdd_d (rad/s^2), measured q, qd, tick
         dt (s) -> command (rad, rad/s or N m, (n,))."""
-        q_d, qd_d, qdd_d = (self._vec(k, v) for k, v in
-                            (('q_d', q_d), ('qd_d', qd_d), ('qdd_d', qdd_d)))
-        q, qd = self._vec('q', q), self._vec('qd', qd)
-        if not (dt > 0 and np.isfinite(dt)):
+        q_d, qd_d, qdd_d, q, qd = self._inputs(q_d, qd_d, qdd_d, q, qd)
+        if not (dt > 0 and math.isfinite(dt)):
             raise InputError(f'dt must be a finite number > 0 s; got {dt}')
         p = self.params
         if p.interface != 'effort':
-            r, r_dot, _ = self.reference.update(q_d, qd_d, qdd_d, dt)
+            ref = self.reference
+            ref._advance(q_d, qd_d, qdd_d, dt)
+            r, r_dot = ref.r, ref.r_dot
             e = r - q
-            at_rest = np.abs(r_dot) < p.integrate_below
-            correction = p.kp * e + self.integrator.update_error(np.where(at_rest, e, 0.0),
-                                                                 dt) + p.kd * (r_dot - qd)
+            if self._integrate:
+                e_i = np.where(np.abs(r_dot) < p.integrate_below, e, 0.0) \
+                    if self._conditional else e
+                self.integral = self.integral + p.ki * e_i * dt
+            correction = p.kp * e + self.integral
+            if self._use_kd:
+                correction = correction + p.kd * (r_dot - qd)
             return (r if p.interface == 'position' else r_dot) + correction
         e = q_d - q
         e_dot = qd_d - qd
         m = self.model
         if p.effort_law == 'pd_gravity':                                        # (3.6)
             return m.gravity(q) + p.pd_kp * e + p.pd_kd * e_dot
-        if p.effort_law == 'inertia_pd':
-            return m.gravity(q) + m.mass_matrix(q) @ (p.effort_kp * e + p.effort_kd * e_dot)
-        # computed torque: M (qdd_d + Kd e_dot + Kp e) + C qd + G
-        return m.mass_matrix(q) @ (qdd_d + p.effort_kd * e_dot + p.effort_kp * e) + \
-            m.nonlinear_effects(q, qd)
+        if p.effort_law == 'inertia_pd':                 # G + M a = RNEA(q, 0, a)
+            a = p.effort_kp * e + p.effort_kd * e_dot
+            if self._rnea is not None:
+                return self._rnea(q, self._zeros, a)
+            return m.gravity(q) + m.mass_matrix(q) @ a
+        # computed torque: M (qdd_d + Kd e_dot + Kp e) + C qd + G = RNEA(q, qd, a)
+        a = qdd_d + p.effort_kd * e_dot + p.effort_kp * e
+        if self._rnea is not None:
+            return self._rnea(q, qd, a)
+        return m.mass_matrix(q) @ a + m.nonlinear_effects(q, qd)
 
 
 def second_order_gains(omega_n, zeta=1.0):

@@ -55,8 +55,9 @@ Example
 """
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, field
-from typing import Sequence, Tuple
+from typing import NamedTuple, Sequence, Tuple
 
 import numpy as np
 
@@ -317,6 +318,19 @@ def evaluate_segment(c, tau):
     return c @ p, c[:, 1:] @ (_D1 * p[:5]), c[:, 2:] @ (_D2 * p[:4])
 
 
+def _evaluate_transposed(cT, tau):
+    """:func:`evaluate_segment` of ``cT`` = c.T (6, n): the rows of one (3, 6) @ (6, n)
+    product, the powers of ``tau`` in floats."""
+    t2 = tau * tau
+    t3 = t2 * tau
+    t4 = t3 * tau
+    P = np.fromiter((1.0, tau, t2, t3, t4, t4 * tau,
+                     0.0, 1.0, 2.0 * tau, 3.0 * t2, 4.0 * t3, 5.0 * t4,
+                     0.0, 0.0, 2.0, 6.0 * tau, 12.0 * t2, 20.0 * t3), float, 18)
+    q, qd, qdd = np.dot(P.reshape(3, 6), cT)
+    return q, qd, qdd
+
+
 # ---------------------------------------------------------------------------------------------
 # execution
 # ---------------------------------------------------------------------------------------------
@@ -365,9 +379,9 @@ class Tolerances:
         return cls(np.zeros(n), np.zeros(n))
 
 
-@dataclass(frozen=True)
-class ExecutionSample:
-    """The desired state of one control tick.
+class ExecutionSample(NamedTuple):
+    """The desired state of one control tick (immutable; a named tuple, cheap to build at
+    the control rate).
 
     Attributes
     ----------
@@ -414,6 +428,12 @@ class _Active:
     cache: dict = field(default_factory=dict)
     done: bool = False
 
+    def __post_init__(self):
+        # what every sample needs, as Python floats
+        t = self.traj.t
+        self.times = t.tolist()
+        self.t_first, self.t_last = self.times[0], self.times[-1]
+
 
 class TrajectoryExecutor:
     """Samples the active trajectory every tick and checks the tolerances (JTC's update).
@@ -444,6 +464,7 @@ class TrajectoryExecutor:
             tuple(f'joint {j}' for j in range(self.n))
         self.open_loop_control = bool(open_loop_control)
         self.defer_future_start = bool(defer_future_start)
+        self._tol = None
         self.reset()
 
     def reset(self):
@@ -486,8 +507,9 @@ class TrajectoryExecutor:
         self._active = None
         self._hold = np.array(q, dtype=float)
 
-    def _segment(self, act, i):
-        """Coefficients of segment i (i = -1: from the state before to point 0)."""
+    def _segment_t(self, act, i):
+        """Coefficients of segment i (i = -1: from the state before to point 0), transposed:
+        (6, n), C-contiguous."""
         c = act.cache.get(i)
         if c is None:
             tr = act.traj
@@ -504,6 +526,7 @@ class TrajectoryExecutor:
                                          tr.qdd[i], tr.qdd[i + 1], order)
             if len(act.cache) > 8:
                 act.cache.clear()
+            c = np.ascontiguousarray(c.T)
             act.cache[i] = c
         return c
 
@@ -511,17 +534,18 @@ class TrajectoryExecutor:
         """Desired (q, qd, qdd, before_last_point) of the active trajectory at ``t`` (s)."""
         act = self._active
         tr = act.traj
-        t0 = act.start + tr.t[0]
+        t0 = act.start + act.t_first
         if t < t0:
             if t0 - act.t_before <= 0.0:
                 return tr.q[0].copy(), tr.qd[0].copy(), tr.qdd[0].copy(), True
-            q, qd, qdd = evaluate_segment(self._segment(act, -1), max(t - act.t_before, 0.0))
+            q, qd, qdd = _evaluate_transposed(self._segment_t(act, -1),
+                                              max(t - act.t_before, 0.0))
             return q, qd, qdd, True
         tau = t - act.start
-        if tau >= tr.t[-1]:
+        if tau >= act.t_last:
             return tr.q[-1].copy(), tr.qd[-1].copy(), tr.qdd[-1].copy(), False
-        i = int(np.searchsorted(tr.t, tau, side='right')) - 1
-        q, qd, qdd = evaluate_segment(self._segment(act, i), tau - tr.t[i])
+        i = bisect_right(act.times, tau) - 1
+        q, qd, qdd = _evaluate_transposed(self._segment_t(act, i), tau - act.times[i])
         return q, qd, qdd, True
 
     def update(self, t, q, qd):
@@ -533,7 +557,7 @@ class TrajectoryExecutor:
         """
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
-        if q.shape != (self.n,) or qd.shape != (self.n,):
+        if q.shape != qd.shape or q.shape != (self.n,):
             raise DimensionError(f'q, qd have shapes {q.shape}, {qd.shape}; expected '
                                  f'({self.n},)')
         t = float(t)
@@ -562,10 +586,13 @@ class TrajectoryExecutor:
             return ExecutionSample(*out, False, False, out[0] - q, tuple(events))
         qd_d, vd_d, ad_d, before_last = self.sample(t)
         err = qd_d - q
-        verr = vd_d - qd
         tol = self.tolerances
-        if before_last or first_sample:
-            bad = (tol.path > 0) & (np.abs(err) > tol.path)
+        if tol is not self._tol:                  # enforced tolerances, worked out once
+            self._tol = tol
+            self._path = np.where(tol.path > 0, tol.path, np.inf) if (tol.path > 0).any() \
+                else None
+        if (before_last or first_sample) and self._path is not None:
+            bad = np.abs(err) > self._path
             if bad.any():
                 j = int(np.argmax(np.where(bad, np.abs(err), -1)))
                 self.hold(q)
@@ -578,6 +605,7 @@ class TrajectoryExecutor:
                                'of the trajectory'))
                 return ExecutionSample(*out, False, False, np.zeros(self.n), tuple(events))
         if not before_last:
+            verr = vd_d - qd
             outside = ((tol.goal > 0) & (np.abs(err) > tol.goal)) | \
                 ((tol.stopped_velocity > 0) & (np.abs(verr) > tol.stopped_velocity))
             late = t - (act.start + act.traj.t[-1])
