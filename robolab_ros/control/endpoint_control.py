@@ -762,7 +762,6 @@ class EndpointController:
         self.model = model
         self.params = params
         self.n = n
-        self._S = params.force_axes.astype(float)
         # what every tick uses, worked out once
         law = params.law
         self._law = law
