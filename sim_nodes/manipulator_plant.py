@@ -43,6 +43,11 @@ Mirrors joint_state_broadcaster + forward_command_controller + force_torque_sens
   command it holds the current position (effort mode: gravity-compensated PD hold,
   G(q) + M(q) (hold_kp e - hold_kd qd), from PyBullet's own inverse dynamics).
 
+Start of a graph (INTERFACES.md): with ``ready_subscribers`` (the launcher fills it in) sim
+time stays at 0 until each listed node subscribes to ``/joint_states``; then the state at
+t = 0 goes out, and once every reliable subscriber has acknowledged it (both sides matched)
+the physics starts, or after ``ready_timeout`` s with one line naming who is missing.
+
 ``real_time_factor`` paces the loop against the wall clock (1.0 = real time, 0 = as fast as
 possible). The URDF is loaded with URDF_USE_INERTIA_FROM_FILE and link/joint damping set to
 zero, so M(q), G(q) agree with pinocchio on the same file (DESIGN.md).
@@ -59,6 +64,7 @@ import time
 import numpy as np
 import pybullet
 from geometry_msgs.msg import WrenchStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -76,7 +82,7 @@ from sim_nodes.parameters import MANIPULATOR_PLANT
 
 PARAMETERS = MANIPULATOR_PLANT
 MAX_LAG_S = 0.01  # wall s behind schedule before the plant stops catching up
-READY_SETTLE_S = 0.3  # wall s between the last subscriber matching and the start of sim time
+READY_ACK_TIMEOUT_S = 2.0  # wall s for the subscribers to acknowledge the state at t = 0
 WORLD_FRAMES = ('', 'world')
 
 
@@ -555,13 +561,14 @@ class ManipulatorPlant(Node):
         while running(self.context) and keep_going():
             missing = self.missing_subscribers()
             if not missing:
-                # the plant sees its side of each match; a reader takes data only once it
-                # has matched the plant's writer too, a few ms later (a recorder lost the
-                # first 7 states without this): hold sim time a moment longer
-                settle = time.monotonic() + READY_SETTLE_S
-                while running(self.context) and time.monotonic() < settle:
-                    self.publish_clock()
-                    executor.spin_once(timeout_sec=0.02)
+                # The plant sees its own side of each match; a reader takes data only once it
+                # has matched the plant's writer too, which can come later (a recorder lost
+                # the first states without this). The state at t = 0, acknowledged by every
+                # reliable reader, proves both sides.
+                self.publish_state()
+                if not self.js_pub.wait_for_all_acked(Duration(seconds=READY_ACK_TIMEOUT_S)):
+                    self.get_logger().warn('not every /joint_states subscriber acknowledged '
+                                           f'the state at t = 0 within {READY_ACK_TIMEOUT_S} s')
                 self.get_logger().info(f'graph ready after {time.monotonic() - t_start:.2f} s '
                                        'of wall time: sim time starts')
                 return

@@ -197,8 +197,8 @@ def test_duration_ends_the_run_in_graph_time():
 @pytest.mark.parametrize('discovery_range', ['LOCALHOST', 'SUBNET'])
 def test_recorded_run_starts_at_graph_time_zero(tmp_path, discovery_range):
     """INTERFACES.md "Start of a graph": sim time waits until every node and the recorder
-    subscribe, so ``--record --duration D`` holds D * 500 (+-1 %) joint states from t = 2 ms,
-    and the diagnostics summary names each node."""
+    subscribe, so ``--record --duration D`` holds D * 500 (+-1 %) joint states from t = 0
+    (at most 2 ms), and the diagnostics summary names each node."""
     from rosbags.highlevel import AnyReader
     from pathlib import Path
 

@@ -12,8 +12,10 @@ from robolab_ros.launch.launcher import launch_main
 
 
 def ready(params):
-    """The nodes that subscribe to /joint_states: the joint controller only in joint mode."""
-    names = ['manipulator_planner', 'trajectory_generator', 'endpoint_controller']
+    """The nodes that subscribe to /joint_states from the start: the endpoint controller, and
+    the joint controller in joint mode (the planner and the generator subscribe only while a
+    goal needs the state)."""
+    names = ['endpoint_controller']
     if params.get('joint_controller', {}).get('mode', 'joint') == 'joint':
         names.append('joint_controller')
     return names

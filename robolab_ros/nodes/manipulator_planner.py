@@ -43,6 +43,7 @@ from robolab_ros.trajectories.planning import (PlanRejected, check_joint_goal, c
                                                plan_cartesian)
 
 RETRY_PERIOD_S = 0.05    # wall s between retries of a goal that waits
+STATE_WAIT_S = 0.5       # wall s a goal waits for a fresh /joint_states after subscribing
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
@@ -78,8 +79,8 @@ class ManipulatorPlanner(Node):
         self.waiting_logged = False
         self.joint_pub = self.create_publisher(JointTrajectory, PLANNER_JOINT_PATH, LATCHED)
         self.cart_pub = self.create_publisher(PoseArray, PLANNER_CARTESIAN_PATH, LATCHED)
-        # the newest joint state is read when a goal needs it: the 500 Hz stream runs no
-        # Python here between goals
+        # the newest joint state is read when a goal needs it: between goals the planner
+        # does not even subscribe to the 500 Hz stream
         self.state = LatestMessage(self, JointState, JOINT_STATES)
         self.retry_timer = None   # runs while a goal waits for a state or for the generator
         self.diag = NodeDiagnostics(self, report=self._report)
@@ -95,7 +96,7 @@ class ManipulatorPlanner(Node):
 
     def _refresh(self):
         """Decode the newest joint state into ``self.q``."""
-        msg = self.state.take()
+        msg = self.state.take(wait=STATE_WAIT_S)
         if msg is not None:
             state = self.reader.read(msg, velocity=False)
             if state is not None:
@@ -117,6 +118,12 @@ class ManipulatorPlanner(Node):
         if self.pending is None and self.outgoing is None:
             self.destroy_timer(self.retry_timer)
             self.retry_timer = None
+            self.state.close()
+
+    def _done(self):
+        """A goal was handled: unsubscribe unless one still waits."""
+        if self.pending is None and self.outgoing is None:
+            self.state.close()
 
     def _send(self, pub, msg):
         if pub.get_subscription_count() == 0:
@@ -141,13 +148,14 @@ class ManipulatorPlanner(Node):
                                           self.model.lower, self.model.upper)
         except PlanRejected as exc:
             self.get_logger().error(f'rejected /goal_joints: {exc}')
-            return
+            return self._done()
         out = JointTrajectory()
         out.header.stamp = msg.header.stamp
         out.joint_names = list(names)
         out.points = [JointTrajectoryPoint(positions=pos.tolist())]
         self.get_logger().info(f'joint goal {dict(zip(names, np.round(pos, 4).tolist()))}')
         self._send(self.joint_pub, out)
+        self._done()
 
     def _on_goal_pose(self, msg):
         self._refresh()
@@ -167,7 +175,7 @@ class ManipulatorPlanner(Node):
                                   ik_tol=self.p.ik_tol, goal_seeds=self.p.goal_seeds)
         except PlanRejected as exc:
             self.get_logger().error(f'rejected /goal_pose: {exc}')
-            return
+            return self._done()
         out = PoseArray()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = self.p.base_frame
@@ -180,6 +188,7 @@ class ManipulatorPlanner(Node):
             out.poses.append(pose)
         self.get_logger().info(f'pose goal: {plan.message}')
         self._send(self.cart_pub, out)
+        self._done()
 
 
 def main(args=None):

@@ -2,16 +2,23 @@
 
 A planner needs the arm's joint state only when a goal comes, but ``/joint_states`` arrives
 500 times a second: a normal subscription would run a Python callback for every one (~14 %
-of a core). :class:`LatestMessage` keeps a KEEP_LAST depth-1 subscription that no executor
-spins (it belongs to a hidden helper node of the same context), so DDS stores only the newest
+of a core here), and even a subscription nobody spins costs its process the DDS deliveries
+(~3 %). :class:`LatestMessage` subscribes only while the node needs the topic
+(:meth:`open` ... :meth:`close`), with a KEEP_LAST depth-1 subscription that no executor
+spins (it belongs to a hidden helper node of the same context), so DDS keeps only the newest
 sample and nothing runs in Python until :meth:`take` reads it.
 """
 
+import time
+
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+POLL_S = 0.002
 
 
 class LatestMessage:
-    """``LatestMessage(node, JointState, '/joint_states').take()`` -> the newest message or None.
+    """``LatestMessage(node, JointState, '/joint_states')``: ``take(wait)`` -> the newest
+    message or None.
 
     The helper node is named ``_<node>_latest`` (a leading underscore hides it from node
     listings, as ROS 2 does for hidden nodes).
@@ -24,23 +31,46 @@ class LatestMessage:
         self._node = Node(f'_{node.get_name()}_latest', namespace=node.get_namespace(),
                           context=node.context, start_parameter_services=False,
                           use_global_arguments=False, enable_rosout=False)
-        qos = QoSProfile(depth=1, reliability=reliability)
-        self._sub = self._node.create_subscription(msg_type, topic, lambda _msg: None, qos)
+        self._type, self._topic = msg_type, topic
+        self._qos = QoSProfile(depth=1, reliability=reliability)
+        self._sub = None
         self._last = None
 
-    def take(self):
-        """The newest message published so far (kept from earlier calls), or None."""
-        sub = self._sub
-        while True:
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return self._last
-            self._last = taken[0]
+    @property
+    def is_open(self):
+        return self._sub is not None
 
-    def publisher_count(self):
-        return self._sub.get_publisher_count() if hasattr(self._sub, 'get_publisher_count') \
-            else self._node.count_publishers(self._sub.topic_name)
+    def open(self):
+        """Subscribe (matching takes a few ms between participants that know each other)."""
+        if self._sub is None:
+            self._sub = self._node.create_subscription(self._type, self._topic,
+                                                       lambda _msg: None, self._qos)
+
+    def close(self):
+        """Unsubscribe: the publisher stops sending here; the last message is kept."""
+        if self._sub is not None:
+            self._node.destroy_subscription(self._sub)
+            self._sub = None
+
+    def take(self, wait=0.0):
+        """The newest message published since :meth:`open` (opening if needed), waiting up
+        to ``wait`` s of wall time for a first one; else the last one read before, or None."""
+        self.open()
+        deadline = time.monotonic() + wait
+        fresh = None
+        while True:
+            while True:
+                with self._sub.handle:
+                    taken = self._sub.handle.take_message(self._sub.msg_type, self._sub.raw)
+                if taken is None:
+                    break
+                fresh = taken[0]
+            if fresh is not None or time.monotonic() >= deadline:
+                break
+            time.sleep(POLL_S)
+        if fresh is not None:
+            self._last = fresh
+        return self._last
 
     def destroy(self):
         self._node.destroy_node()
