@@ -119,8 +119,8 @@ def _params(lib, mode, interface, dynamics='full', task='posture'):
 class _EndpointTick:
     """One node tick of the endpoint controller with ``lib`` (current or baseline): what
     ``endpoint_controller._on_state`` computes per joint state, messages aside. The
-    reference is a 0.2 m, 1 s quintic line sent as 21 points with twists and rates (the
-    Hermite path), sampled at a time that advances 2 ms per tick."""
+    reference is a 0.2 m, 0.3 rad, 1 s quintic line sent as 21 points with twists and rates
+    (the Hermite path), sampled at a time that advances 2 ms per tick."""
 
     def __init__(self, lib, model, mode, interface, dynamics, task):
         from robolab_ros.robots import IIWA_TIP_FRAME
@@ -128,9 +128,11 @@ class _EndpointTick:
         ec = lib.endpoint_control
         self.ec, self.model, self.frame = ec, model, IIWA_TIP_FRAME
         self.ctrl = ec.EndpointController(model, _params(lib, mode, interface, dynamics, task))
+        from robolab_ros.rotations import rot_z
         T0 = model.fk(Q)
         T1 = T0.copy()
         T1[:3, 3] += [0.2, 0.0, -0.05]
+        T1[:3, :3] = rot_z(0.3) @ T0[:3, :3]       # and a turn: the general sample path
         line = CartesianLine(T0, T1, profile='quintic', duration=1.0)
         t = line.sample_times(0.05)
         P, tw, ac = line.sample(t)
@@ -201,18 +203,19 @@ def _pieces(lib, model, mode, interface, dynamics, task, repeat):
     return [(name, *time_us(fn, repeat)) for name, fn in pieces]
 
 
-def time_interleaved(fns, repeat, chunk=50, warmup=20):
-    """Median and p99 (us) of each of ``fns`` over ``repeat`` calls, measured in alternating
-    chunks of ``chunk`` calls so that a load change on a shared machine hits all alike."""
+def time_interleaved(fns, repeats, chunks=40, warmup=20):
+    """Median and p99 (us) of each of ``fns``, ``repeats[i]`` calls of ``fns[i]``, measured
+    in ``chunks`` alternating rounds so that a load change on a shared machine hits all
+    alike."""
+    repeats = list(repeats)[:len(fns)]
     for fn in fns:
         for _ in range(warmup):
             fn()
-    samples = [np.empty(repeat) for _ in fns]
+    samples = [np.empty(r) for r in repeats]
     clock = time.perf_counter_ns
-    for start in range(0, repeat, chunk):
-        stop = min(start + chunk, repeat)
-        for fn, out in zip(fns, samples):
-            for i in range(start, stop):
+    for c in range(chunks):
+        for fn, out, r in zip(fns, samples, repeats):
+            for i in range(c * r // chunks, (c + 1) * r // chunks):
                 t0 = clock()
                 fn()
                 out[i] = clock() - t0
@@ -243,7 +246,7 @@ def endpoint_tables(repeat, base):
         fns = [_EndpointTick(lib, model, mode, interface, dynamics, task).tick]
         if base is not None:
             fns.append(_EndpointTick(base, bmodel, mode, interface, dynamics, task).tick)
-        out = time_interleaved(fns, reps)
+        out = time_interleaved(fns, [reps, max(reps // 4, 200)])
         return out[0][0], out[0][1], out[1][0] if base is not None else None
 
     laws = Table(f'Endpoint-controller tick per law (node work per joint state: fk + '
@@ -332,7 +335,7 @@ def joint_table(repeat, base):
         fns = [_JointTick(lib, model, interface, law).tick]
         if base is not None:
             fns.append(_JointTick(base, bmodel, interface, law).tick)
-        out = time_interleaved(fns, repeat)
+        out = time_interleaved(fns, [repeat, max(repeat // 4, 200)])
         (med, p99), bmed = out[0], out[1][0] if base is not None else None
         ex = _JointTick(lib, model, interface, law)
 

@@ -484,9 +484,11 @@ class EndpointTrajectory:
             # the rotation vector from point k, a cubic Hermite with the angular velocities
             # as end slopes (world-frame w = d(phi)/dt to first order in phi)
             f1x, f1y, f1z = self._phil[k]
-            R = _mm(_rotation_from_vector(a * w0x + h01 * f1x + b * w1x,
-                                          a * w0y + h01 * f1y + b * w1y,
-                                          a * w0z + h01 * f1z + b * w1z), self._Rl[k])
+            x, y, z = (a * w0x + h01 * f1x + b * w1x, a * w0y + h01 * f1y + b * w1y,
+                       a * w0z + h01 * f1z + b * w1z)
+            # a segment of constant orientation (phi = 0) keeps R_k exactly
+            R = self._Rl[k] if x == y == z == 0.0 else _mm(_rotation_from_vector(x, y, z),
+                                                           self._Rl[k])
         else:
             px, py, pz = p0x + s * (p1x - p0x), p0y + s * (p1y - p0y), p0z + s * (p1z - p0z)
             R = _slerp_matrix(self._qa[k], self._qb[k], self._theta[k], s)
