@@ -915,11 +915,13 @@ class EndpointController:
         h = min(dt, p.max_tick)
         lead = p.max_command_lead
         qc = [c + x * h for c, x in zip(self.q_command.tolist(), ql)]
-        clipped = [_clip(c, m - lead, m + lead) for c, m in zip(qc, q.tolist())]
+        # np.clip to [q - lead, q + lead], then to the joint limits, on floats
+        clipped = [m - lead if c < m - lead else (m + lead if c > m + lead else c)
+                   for c, m in zip(qc, q.tolist())]
         if clipped != qc:
             limited.append('command_lead')
-        qc = np.array([_clip(c, lo, hi) for c, lo, hi in zip(clipped, self._lower,
-                                                             self._upper)])
+        qc = np.array([lo if c < lo else (hi if c > hi else c)
+                       for c, lo, hi in zip(clipped, self._lower, self._upper)])
         self.q_command = qc
         return EndpointCommand(qc.copy(), T, twist, e, lam, smin, tuple(limited))
 
@@ -998,12 +1000,6 @@ class EndpointController:
 
 
 # ------------------------------------------------------------------------------------------
-
-def _clip(x, lo, hi):
-    """np.clip of one float (min(max(x, lo), hi) without the builtins' call overhead)."""
-    x = lo if x < lo else x
-    return hi if x > hi else x
-
 
 def _mat(name, value, shape):
     arr = check_finite(name, value)
