@@ -43,5 +43,19 @@
         </builtin>
       </rtps>
     </participant>
+    <!--
+      Reliable writers send a heartbeat every 50 ms instead of every 3 s: a reader that
+      matched after a sample was written (or lost one) is repaired, and acknowledges, within
+      50 ms. The plant's start of sim time waits for every subscriber to acknowledge the state
+      at t = 0 (sim_nodes/manipulator_plant.py); with the default 3 s that took up to 3 s.
+    -->
+    <data_writer profile_name="robolab_fast_heartbeat" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>50000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>

@@ -37,8 +37,7 @@ SPEC = CONFIG['joint_controller']
 GEN = CONFIG['trajectory_generator']
 A_MAX = np.array(GEN['max_acceleration'])
 TICK = 1.0 / CONFIG['manipulator_plant']['publish_rate']
-RTF = 0.5           # the plant's real_time_factor in these tests (effort: EFFORT_RTF)
-EFFORT_RTF = 0.25
+RTF = 1.0           # the plant at real time, as a robot runs (INTERFACES.md "Real time")
 GOAL = [0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5]
 GOAL2 = [-0.3, 0.5, 0.2, -1.4, -0.2, 0.6, -0.4]
 GOAL3 = [0.2, 0.7, -0.1, -1.1, 0.1, 0.9, 0.3]
@@ -327,7 +326,7 @@ def test_unreachable_goal_pose_is_rejected_and_everything_goes_on(position_graph
 
 
 def test_effort_interface_step_response_and_joint_goal():
-    g = Graph('effort', EFFORT_RTF)
+    g = Graph('effort', RTF)
     try:
         g.start()
         m = check_step(g)

@@ -28,7 +28,7 @@ from probe import Launched, Probe
 from robolab_ros.vehicle.planning import scenario_path
 from support import reserve_domain_id, ros_env, start, stop, wait_for
 
-RTF = 2.0           # sim seconds per wall second: shorter tests; the controller keeps up
+RTF = 1.0           # the plants at real time, as a vehicle drives (INTERFACES.md "Real time")
 LR = 0.155          # racecar rear axle -> CoG (m), config/vehicle.yaml
 CONTROL_RATE = 50.0
 DIAG = ('t', 'y_e', 'psi_e', 'delta', 'kappa', 's', 'distance_to_end', 'speed_cmd', 'u',
@@ -263,7 +263,7 @@ def test_plant_brakes_on_stale_reference_and_drops_bad_ones():
     probe = Probe(d)
     probe.record(Odometry, '/odom')
     plant = start(['python', '-m', 'sim_nodes.vehicle_plant', '--ros-args', '-p',
-                   'real_time_factor:=2.0'], ros_env(d))
+                   'real_time_factor:=1.0'], ros_env(d))
     try:
         assert wait_for(lambda: len(probe.messages('/odom')) > 10, 60)
         pub = probe.node.create_publisher(

@@ -138,7 +138,7 @@ class VehicleScenario:
     preset_args: dict
     sets: tuple
     tolerance: float = 0.15     # max CoG lateral error after the first second, m
-    rtf: float = 2.0
+    rtf: float = 1.0           # real time, as a vehicle drives
     timeout: float = 120.0
 
 
