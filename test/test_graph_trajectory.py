@@ -152,19 +152,23 @@ def position_graph():
 
 def step_response(g, joint=3, size=0.2, record=2.5):
     """Step joint ``joint`` by ``size`` rad at a known instant: a one-point trajectory at
-    time_from_start 0, stamped 0.3 s ahead (the controller starts it exactly then)."""
+    time_from_start 0, stamped 1 s ahead (the controller starts it exactly then), sent three
+    times as the generator resends (at real time on a loaded machine one copy can arrive
+    after its stamp, or before the controller matched)."""
     assert wait_for(lambda: np.abs(g.probe.messages('/joint_states')[-1].velocity).max()
                     < 1e-3, 60), 'the arm is at rest before the step'
     q0 = g.q()
     target = q0.copy()
     target[joint] += size
-    t_step = g.now() + 0.3
+    t_step = g.now() + 1.0
     msg = JointTrajectory()
     msg.header.stamp.sec = int(t_step)
     msg.header.stamp.nanosec = int(round((t_step - int(t_step)) * 1e9))
     msg.joint_names = list(IIWA_JOINTS)
     msg.points = [JointTrajectoryPoint(positions=target.tolist(), velocities=[0.0] * 7)]
-    g.jtc.publish(msg)
+    for _ in range(3):
+        g.jtc.publish(msg)
+        time.sleep(0.1)
     assert wait_for(lambda: g.now() > t_step + record, 60), g.out()
     msgs = g.probe.messages('/joint_states')
     ts = np.array([stamp(m) for m in msgs])

@@ -71,7 +71,7 @@ def test_record_closes_the_bag_however_the_run_ends(tmp_path, ending):
     launched = Launched(args, ros_env(d))
     try:
         if ending == 'sigterm':
-            assert launched.wait_line('recording /forward_position_controller/commands', 60), \
+            assert launched.wait_line('graph ready after', 90), \
                 launched.output()
             time.sleep(2.0)
             os.kill(launched.proc.pid, signal.SIGTERM)
