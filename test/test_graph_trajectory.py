@@ -338,6 +338,6 @@ def test_effort_interface_step_response_and_joint_goal():
               f'{m.settling_time:.3f} s, rise {m.rise_time:.3f} s')
         g.send_joints(GOAL)
         ok, err = g.wait_at(GOAL)
-        assert ok, (err, g.out())
+        assert ok, f'{err} rad from the goal\n' + g.out()[-5000:]
     finally:
         g.close()

@@ -12,10 +12,10 @@ from robolab_ros.launch.launcher import launch_main
 
 
 def ready(params):
-    """The nodes that subscribe to /joint_states from the start: the endpoint controller, and
-    the joint controller in joint mode (the planner and the generator subscribe only while a
+    """The nodes that subscribe to /joint_states from the start: the generator, the endpoint
+    controller, and the joint controller in joint mode (the planner subscribes only while a
     goal needs the state)."""
-    names = ['endpoint_controller']
+    names = ['trajectory_generator', 'endpoint_controller']
     if params.get('joint_controller', {}).get('mode', 'joint') == 'joint':
         names.append('joint_controller')
     return names

@@ -84,7 +84,6 @@ PARAMETERS = {
 
 MAX_ATTEMPTS = 4
 BUSY_PERIOD_S = 0.005  # wall s between looks at the newest joint state while a path is handled
-STATE_WAIT_S = 0.5     # wall s a new path waits for a fresh /joint_states after subscribing
 RESEND_PERIOD = 0.05  # s of sim time between copies of a trajectory before its start
 
 
@@ -130,10 +129,13 @@ class TrajectoryGeneratorNode(Node):
         self.waiting_logged = False
         self.jtc_pub = self.create_publisher(JointTrajectory, JOINT_TRAJECTORY, 10)
         self.ep_pub = self.create_publisher(MultiDOFJointTrajectory, ENDPOINT_TRAJECTORY, 10)
-        # the newest joint state is read when needed: between paths the generator does not
-        # subscribe to the 500 Hz stream; while a path is handled it does, and a wall timer
-        # looks at the newest state every BUSY_PERIOD_S
+        # the newest joint state is read when needed: between paths no Python runs for the
+        # 500 Hz stream; while a path is handled a wall timer looks at the newest state
+        # every BUSY_PERIOD_S. The subscription stays open: the hand-over timing works on
+        # the newest stamp, and a subscription made per path can take longer to match than
+        # the 0.2 s lead on a loaded machine (seen in CI)
         self.state = LatestMessage(self, JointState, JOINT_STATES)
+        self.state.open()
         self.busy_timer = None
         self.diag = NodeDiagnostics(self, report=self._report)
         self.create_subscription(JointTrajectory, PLANNER_JOINT_PATH, self._on_joint_path,
@@ -208,10 +210,9 @@ class TrajectoryGeneratorNode(Node):
         if not self._busy() and self.busy_timer is not None:
             self.destroy_timer(self.busy_timer)
             self.busy_timer = None
-            self.state.close()
 
     def _new_request(self, request):
-        msg = self.state.take(wait=STATE_WAIT_S)
+        msg = self.state.take()
         if msg is not None:
             self._decode(msg)
         self.request, self.ready = request, None
