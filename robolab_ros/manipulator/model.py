@@ -39,7 +39,8 @@ import pinocchio as pin
 
 from robolab_ros.errors import DimensionError, InputError
 from robolab_ros.manipulator.inverses import thin_svd
-from robolab_ros.manipulator.task_priority import manipulability_gradient_serial
+from robolab_ros.manipulator.task_priority import (manipulability_gradient_serial,
+                                                 weighted_pinv_transpose)
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -297,17 +298,7 @@ class RobotModel:
             self._hessian_layout = self._probe_hessian_layout()
         if self._hessian_layout is False:
             return manipulability_gradient_serial(J, svd)
-        U, s, Vt = svd
-        sv = s.tolist()
-        if sv[-1] > 0.0:
-            w = 1.0
-            for x in sv:
-                w *= x
-            ws = w / s                                     # prod_{l != k} s_l
-        else:
-            ws = np.array([float(np.prod(sv[:k] + sv[k + 1:])) for k in range(len(sv))])
-        A = np.dot(U * ws, Vt)                             # w J^+T
-        return self._read_hessian(q, A, self._hessian_layout)
+        return self._read_hessian(q, weighted_pinv_transpose(svd), self._hessian_layout)
 
     def _read_hessian(self, q, A, layout):
         """sum_kj A_kj dJ_kj/dq_i from pinocchio's frame kinematic Hessian at q. pinocchio 4's

@@ -182,6 +182,22 @@ def _suffix_sums(n):
     return S
 
 
+def weighted_pinv_transpose(svd):
+    """w J^+T, the manipulability w = prod(s) times the transposed pseudo-inverse, from the
+    thin SVD ``(U, s, Vt)`` of J: U diag(prod_{l != k} s_l) Vt (defined at singularities too).
+    """
+    U, s, Vt = svd
+    sv = s.tolist()
+    if sv[-1] > 0.0:
+        w = 1.0
+        for x in sv:
+            w *= x
+        ws = w / s                                     # prod_{l != k} s_l
+    else:
+        ws = np.array([float(np.prod(sv[:k] + sv[k + 1:])) for k in range(len(sv))])
+    return np.dot(U * ws, Vt)
+
+
 def manipulability_gradient_serial(J, svd=None):
     """dw/dq of Yoshikawa's w(q) = sqrt(det(J J^T)) in closed form, (n,).
 
@@ -212,17 +228,9 @@ def manipulability_gradient_serial(J, svd=None):
     >>> manipulability_gradient_serial(J).tolist()
     [0.0]
     """
-    U, s, Vt = thin_svd(J) if svd is None else svd
+    svd = thin_svd(J) if svd is None else svd
     n = J.shape[1]
-    sv = s.tolist()
-    if sv[-1] > 0.0:
-        w = 1.0
-        for x in sv:
-            w *= x
-        ws = w / s                                     # prod_{l != k} s_l
-    else:
-        ws = np.array([float(np.prod(sv[:k] + sv[k + 1:])) for k in range(len(sv))])
-    A = np.dot(U * ws, Vt)                             # w (J J^T)^-1 J = w J^+T, (6, n)
+    A = weighted_pinv_transpose(svd)                   # w (J J^T)^-1 J = w J^+T, (6, n)
     # rows [w_j x a_j; P_j], P_j = v_j x a_j + w_j x alpha_j, for every column j at once
     Y = np.dot(_OUTER_TO_CROSSES, (J[:, None, :] * A[None, :, :]).reshape(36, n))
     W = np.dot(Y, _suffix_sums(n))          # sums over j > i, and over all j (last column)
