@@ -326,7 +326,8 @@ def test_unreachable_goal_pose_is_rejected_and_everything_goes_on(position_graph
     ok, err = g.wait_at(GOAL)
     assert ok, (err, g.out())
     assert len(g.trajectories()) == before + 1
-    assert g.launched.output().count('rejected /goal_pose') == 2
+    # the launcher's output reaches this process through a pipe: wait for the line
+    assert wait_for(lambda: g.launched.output().count('rejected /goal_pose') == 2, 10), g.out()
     assert all(alive(pid) for pid in pids.values()), g.out()
     assert g.launched.proc.poll() is None
 
