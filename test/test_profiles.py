@@ -168,6 +168,39 @@ def test_trapezoid_driven_by_duration():
         TrapezoidalProfile(0.0, 1.0, v_max=1.0)
 
 
+def test_trapezoid_at_its_minimum_time_is_exactly_triangular():
+    # many random boundary cases, against the closed forms: a triangle at T = 2 sqrt(D/a) has
+    # peak velocity sqrt(a D) and no cruise; at D = v^2/a the triangle's peak is exactly v.
+    # (The rounding of a^2 T^2 - 4 a D left a cruise of up to ~1e-7 T and peak velocities off
+    # by ~2e-8 relative.)
+    rng = np.random.default_rng(14)
+    for _ in range(500):
+        D, a = rng.uniform(1e-3, 5.0), rng.uniform(0.05, 20.0)
+        v_peak = np.sqrt(a * D)
+        q0 = rng.uniform(-2, 2)
+        sign = rng.choice([-1.0, 1.0])
+        for p in (TrapezoidalProfile(q0, q0 + sign * D, v_max=v_peak * rng.uniform(1, 3),
+                                     a_max=a),
+                  TrapezoidalProfile(q0, q0 + sign * D, duration=2 * np.sqrt(D / a), a_max=a)):
+            T = p.duration
+            assert T == pytest.approx(2 * np.sqrt(D / a), rel=4e-16)
+            assert p.triangular[0]
+            assert abs(T - 2 * p.t_accel[0]) <= 4e-16 * T              # no cruise at all
+            assert abs(abs(p.v_peak[0]) - v_peak) <= 1e-14 * v_peak     # rounding (was 2e-8)
+            assert np.sign(p.v_peak[0]) == sign
+            q, qd, _ = p.sample(T)
+            assert q == pytest.approx(q0 + sign * D, abs=1e-14) and abs(qd) < 1e-14
+        # on the border between the cases: the triangle just reaches v_max
+        v = rng.uniform(0.1, 3.0)
+        p = TrapezoidalProfile(0.0, v * v / a, v_max=v, a_max=a)
+        assert p.triangular[0]
+        assert abs(p.v_peak[0] - v) <= 1e-14 * v
+        assert abs(p.duration - 2 * p.t_accel[0]) <= 4e-16 * p.duration
+    # a genuine short cruise (1e-6 T) is kept
+    p = TrapezoidalProfile(0.0, 1.0, duration=2.0 * (1 + 1e-6), a_max=1.0)
+    assert not p.triangular[0] and p.duration - 2 * p.t_accel[0] > 1e-7
+
+
 def test_trapezoid_multi_joint_sync_slowest_sets_time():
     q0 = np.array([0.0, 0.0, 1.0, 0.5])
     q1 = np.array([2.0, 0.1, -1.5, 0.5])                 # one joint does not move

@@ -601,6 +601,11 @@ def _check_boundary(name, value, limit):
 # trapezoidal velocity
 # ---------------------------------------------------------------------------------------------
 
+#: Relative rounding of the discriminant a^2 T^2 - 4 a D of a trapezoid (16 eps): below it
+#: the profile is a triangle.
+_DISC_ROUNDING = 16.0 * np.finfo(float).eps
+
+
 def trapezoidal_minimum_time(distance, v_max, a_max):
     """Minimum duration (s) of a rest-to-rest trapezoidal-velocity move.
 
@@ -681,11 +686,16 @@ class TrapezoidalProfile(PiecewisePolynomial):
             acc = vc / ta
         else:
             acc = a_lim.copy()
-            disc = np.maximum(acc * acc * T * T - 4.0 * acc * D, 0.0)
+            # the cruise lasts sqrt(disc) / a. At the minimum time of a triangle disc is 0 up
+            # to the rounding of its two terms (a few eps (a T)^2), and the square root would
+            # turn that into a cruise of ~1e-8 T: a disc within the rounding is 0
+            aT2 = (acc * T) ** 2
+            disc = aT2 - 4.0 * acc * D
+            disc = np.where(disc <= _DISC_ROUNDING * aT2, 0.0, disc)
             vc = 0.5 * (acc * T - np.sqrt(disc))
-            ta = vc / acc
             if v_lim is not None:
                 vc = np.minimum(vc, v_lim)  # only rounding: T >= minimum guarantees vc <= v
+            ta = np.where(disc == 0.0, 0.5 * T, vc / acc)
         zero = D == 0.0
         acc = np.where(zero, 0.0, acc)
         ta = np.where(zero, 0.0, np.minimum(ta, T / 2.0))
