@@ -326,6 +326,37 @@ def test_critically_damped_rise_time_closed_form():
     assert sm.overshoot_percent == 0.0
 
 
+def test_step_metrics_return_the_10_and_90_percent_times():
+    # first order y = 1 - exp(-t / tau): t10 = tau ln(10/9), t90 = tau ln 10 (closed forms);
+    # an underdamped mass-spring-damper: the first roots of its closed-form step response
+    tau = 0.4
+    t = np.linspace(0, 5, 50001)
+    sm = lti.step_metrics(t, 1 - np.exp(-t / tau), final_value=1.0)
+    assert sm.t10 == pytest.approx(tau * math.log(10 / 9), abs=1e-8)
+    assert sm.t90 == pytest.approx(tau * math.log(10), abs=1e-7)
+    assert sm.rise_time == pytest.approx(sm.t90 - sm.t10, abs=1e-15)
+    down = lti.step_metrics(t + 2.0, 3.0 - 2.0 * (1 - np.exp(-t / tau)), final_value=1.0)
+    assert down.t10 == pytest.approx(sm.t10, abs=1e-12)          # times from t[0]
+    assert down.t90 == pytest.approx(sm.t90, abs=1e-12)
+    wn, xi = 2.0, 0.3
+    wd, phi = wn * math.sqrt(1 - xi ** 2), math.acos(xi)
+
+    def y(x):
+        return 1 - math.exp(-xi * wn * x) * math.sin(wd * x + phi) / math.sqrt(1 - xi ** 2)
+
+    t = np.linspace(0, 20, 200001)
+    yy = np.array([y(x) for x in t])
+    sm = lti.step_metrics(t, yy, final_value=1.0)
+    t_peak = math.pi / wd
+    t90 = brentq(lambda x: y(x) - 0.9, 1e-9, t_peak)
+    assert sm.t10 == pytest.approx(brentq(lambda x: y(x) - 0.1, 1e-9, t_peak), abs=1e-8)
+    assert sm.t90 == pytest.approx(t90, abs=1e-8)
+    # a record that never reaches 90 %: no t90 and no rise time, but t10
+    k = int(np.searchsorted(t, 0.9 * t90))
+    cut = lti.step_metrics(t[:k], yy[:k], final_value=1.0)
+    assert cut.t10 is not None and cut.t90 is None and cut.rise_time is None
+
+
 def test_step_metrics_refuses_to_invent_a_settling_time():
     t = np.linspace(0, 20, 2001)
     undamped = lti.MassSpringDamper(1.0, 0.0, 4.0)

@@ -828,7 +828,7 @@ class StepMetrics:
     steady_state : float or None
         Final value (given, or the last sample when the record has settled); None if unknown.
     rise_time : float or None
-        From 10 % to 90 % of the change y0 -> steady_state (linear interpolation).
+        From 10 % to 90 % of the change y0 -> steady_state (linear interpolation): t90 - t10.
     settling_time : float or None
         Last time the response is outside the band +-settling_band |steady_state - y0|;
         None when the response does not settle within the record.
@@ -843,6 +843,10 @@ class StepMetrics:
     settled : bool
     reason : str
         Empty when settled, otherwise why no settling time (or steady state) is given.
+    t10, t90 : float or None
+        The times behind the rise time (2.3.2): where y first reaches 10 % and 90 % of the
+        change y0 -> steady_state (linear interpolation between samples); None when it does
+        not reach that level within the record, or when the steady state is unknown.
     """
 
     steady_state: float
@@ -854,6 +858,8 @@ class StepMetrics:
     steady_state_error: float
     settled: bool
     reason: str = ''
+    t10: float = None
+    t90: float = None
 
 
 def _first_crossing(t, z, level):
@@ -977,4 +983,4 @@ def step_metrics(t, y, final_value=None, settling_band=0.02, reference=1.0,
     return StepMetrics(steady_state=yss, rise_time=rise, settling_time=ts,
                        overshoot_percent=overshoot, peak_time=t_pk, peak=peak,
                        steady_state_error=reference - yss, settled=ts is not None,
-                       reason=reason)
+                       reason=reason, t10=t10, t90=t90)
