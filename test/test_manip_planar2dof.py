@@ -73,6 +73,19 @@ def test_bad_inputs():
         Planar2DofParams(m2=-1.0)
 
 
+def test_fk_orientation_is_the_urdf_tip_frame_angle(arm2):
+    # independent reference: the tip frame of the URDF through pinocchio; its x axis in the
+    # base's (x, z) plane is the notes' endpoint orientation
+    for q in np.random.default_rng(3).uniform(-2 * np.pi, 2 * np.pi, (50, 2)):
+        pose = planar_fk(q, orientation=True)
+        T = arm2.fk(q)
+        np.testing.assert_allclose(pose[:2], T[[0, 2], 3], atol=1e-12)
+        assert pose[2] == pytest.approx(np.arctan2(T[2, 0], T[0, 0]), abs=1e-12)
+        assert -np.pi <= pose[2] <= np.pi
+        np.testing.assert_allclose(planar_fk(q), pose[:2], atol=0)   # old callers: (x, y)
+    np.testing.assert_allclose(planar_fk([0.2, -0.7], orientation=True)[2], -0.5, atol=1e-15)
+
+
 def test_urdf_is_the_notes_arm():
     """The shipped URDF: its (x, z) plane is the notes' (x, y); Jacobian rows (vx, vz)."""
     arm = RobotModel.from_urdf(planar_2dof_urdf_path(), 'tip')

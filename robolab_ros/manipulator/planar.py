@@ -74,18 +74,28 @@ def _vec2(name, value, unit):
 
 
 # -- kinematics (4.1)-(4.5) -------------------------------------------------------------
-def planar_fk(q, params=DEFAULT_PARAMS):
-    """Endpoint position (x, y), m, from joint angles q (rad) (4.1)-(4.3).
+def planar_fk(q, params=DEFAULT_PARAMS, orientation=False):
+    """Endpoint position (x, y), m, from joint angles q (rad) (4.1)-(4.3); with
+    ``orientation=True`` the endpoint pose (x, y, phi).
+
+    phi (rad) is the angle of link 2 (the endpoint frame's x axis) from the x axis,
+    q1 + q2 wrapped into [-pi, pi] (atan2 of its sine and cosine).
 
     Examples
     --------
     >>> planar_fk([0.0, np.pi / 2]).round(12).tolist()
     [0.5, 0.4]
+    >>> planar_fk([np.pi / 2, np.pi / 2], orientation=True).round(12).tolist()
+    [-0.4, 0.5, 3.14159265359]
     """
     q1, q2 = _vec2('q', q, 'rad')
     l1, l2 = params.l1, params.l2
-    return np.array([l1 * np.cos(q1) + l2 * np.cos(q1 + q2),
-                     l1 * np.sin(q1) + l2 * np.sin(q1 + q2)])
+    q12 = q1 + q2
+    c12, s12 = np.cos(q12), np.sin(q12)
+    xy = [l1 * np.cos(q1) + l2 * c12, l1 * np.sin(q1) + l2 * s12]
+    if orientation:
+        return np.array(xy + [np.arctan2(s12, c12)])
+    return np.array(xy)
 
 
 def planar_elbow(q, params=DEFAULT_PARAMS):
