@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import optimize
 from scipy.linalg import solve_continuous_are
 
 from robolab_ros.errors import DimensionError, InputError
@@ -127,10 +128,24 @@ def test_stanley_converges_on_a_straight_line_from_an_offset():
 # ---------------------------------------------------------------------------------------------
 
 def test_curvature_feedforward_is_the_steady_state_steer():
+    # independent reference: the steady state of the Newton-Euler equations (9.74)-(9.75) with
+    # linear tyres (9.76)-(9.79), written out here and solved numerically for the (v, r,
+    # delta) that hold yaw rate r = u / R: that delta is the feedforward of (10.14)
+    p = PASSENGER_CAR
+
+    def residual(z, u, R):
+        v, r, delta = z
+        fyf = p.c_alpha_f * (delta - (v + p.lf * r) / u)
+        fyr = p.c_alpha_r * (-(v - p.lr * r) / u)
+        return [(fyf + fyr) / p.m - u * r, (p.lf * fyf - p.lr * fyr) / p.Iz, r - u / R]
+
     for u in (5.0, 20.0, 30.0):
         for R in (50.0, -200.0):
-            ff = curvature_feedforward(1 / R, u, PASSENGER_CAR.L, PASSENGER_CAR.K_us)
-            assert ff == pytest.approx(steady_state_steer(PASSENGER_CAR, R, u), rel=1e-12)
+            sol = optimize.root(residual, [0.0, u / R, p.L / R], args=(u, R), method='lm',
+                                options={'xtol': 1e-15, 'ftol': 1e-15})
+            assert sol.success and np.max(np.abs(residual(sol.x, u, R))) < 1e-9
+            ff = curvature_feedforward(1 / R, u, p.L, p.K_us)
+            assert ff == pytest.approx(sol.x[2], rel=1e-9)
 
 
 def test_path_controller_zero_steady_state_error_on_a_circle():

@@ -91,10 +91,29 @@ def test_stability_class_matches_free_movement_growth():
 
 
 def test_eigenvalues_are_roots_of_characteristic_polynomial():
+    # independent references: (1) a matrix built from chosen roots -- the companion matrix of
+    # prod (s - lambda_i), and a real similarity transform of the real block form -- has
+    # exactly those eigenvalues; (2) for a random A each eigenvalue makes lambda I - A
+    # singular, det(lambda I - A) = 0 (2.11)-(2.12): its smallest singular value vanishes
+    roots = np.array([-3.0, -0.5 + 2.0j, -0.5 - 2.0j, 0.25, 1.5j, -1.5j])
+    companion = np.zeros((6, 6))
+    companion[0] = -np.poly(roots).real[1:]
+    companion[1:, :-1] = np.eye(5)
+    blocks = np.zeros((6, 6))
+    blocks[0, 0], blocks[3, 3] = -3.0, 0.25
+    blocks[1:3, 1:3] = [[-0.5, 2.0], [-2.0, -0.5]]
+    blocks[4:6, 4:6] = [[0.0, 1.5], [-1.5, 0.0]]
+    T = RNG.standard_normal((6, 6)) + 3 * np.eye(6)
+    for A in (companion, T @ blocks @ np.linalg.inv(T)):
+        lam = np.sort_complex(lti.StateSpace(A, np.ones(6)).eigenvalues())
+        np.testing.assert_allclose(lam, np.sort_complex(roots), atol=1e-9)
     A, B, _, _ = random_system(5, 1, 1)
-    lam = np.sort_complex(lti.StateSpace(A, B).eigenvalues())
-    ref = np.sort_complex(np.roots(np.poly(A)))
-    assert np.allclose(lam, ref, atol=1e-8)
+    lam = lti.StateSpace(A, B).eigenvalues()
+    assert lam.size == 5
+    scale = np.linalg.norm(A, 2)
+    for z in lam:
+        sv = np.linalg.svd(z * np.eye(5) - A, compute_uv=False)
+        assert sv[-1] < 1e-12 * scale and sv[-2] > 1e-3 * scale   # singular, rank 4
 
 
 # ---------------------------------------------------------------------------------------------
@@ -342,10 +361,10 @@ def test_step_metrics_return_the_10_and_90_percent_times():
     wd, phi = wn * math.sqrt(1 - xi ** 2), math.acos(xi)
 
     def y(x):
-        return 1 - math.exp(-xi * wn * x) * math.sin(wd * x + phi) / math.sqrt(1 - xi ** 2)
+        return 1 - np.exp(-xi * wn * x) * np.sin(wd * x + phi) / math.sqrt(1 - xi ** 2)
 
     t = np.linspace(0, 20, 200001)
-    yy = np.array([y(x) for x in t])
+    yy = y(t)
     sm = lti.step_metrics(t, yy, final_value=1.0)
     t_peak = math.pi / wd
     t90 = brentq(lambda x: y(x) - 0.9, 1e-9, t_peak)

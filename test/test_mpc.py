@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from scipy.linalg import solve_discrete_are
+from scipy.optimize import lsq_linear
 
 from robolab_ros.control import lti
 from robolab_ros.control.lqr import dlqr
@@ -121,15 +123,48 @@ def test_infeasible_problem_returns_safe_fallback_without_raising():
     assert np.array_equal(bounded.solve([10.0]).u, [0.5])        # zeros clipped to the bounds
 
 
+def box_constrained_mpc_reference(Ad, Bd, Q, R, Qf, N, x0, u_max):
+    """Independent reference: the condensed MPC problem solved by scipy's bounded least squares.
+
+    x_k = Ad^k x0 + sum_j Ad^(k-1-j) Bd u_j, so the cost sum x_k' Q x_k + u_k' R u_k +
+    x_N' Qf x_N is || W (Phi x0 + Gamma U) ||^2 + || R^(1/2) U ||^2, minimised over
+    |u_k| <= u_max by lsq_linear (bounded-variable least squares).
+    """
+    n, m = Bd.shape
+    Phi = np.vstack([np.linalg.matrix_power(Ad, k) for k in range(1, N + 1)])
+    Gamma = np.zeros((N * n, N * m))
+    for k in range(1, N + 1):
+        for j in range(k):
+            Gamma[(k - 1) * n:k * n, j * m:(j + 1) * m] = np.linalg.matrix_power(Ad, k - 1 - j) @ Bd
+    W = np.kron(np.eye(N), np.linalg.cholesky(Q).T)
+    W[-n:, -n:] = np.linalg.cholesky(Qf).T
+    Rh = np.kron(np.eye(N), np.linalg.cholesky(R).T)
+    A_ls = np.vstack([W @ Gamma, Rh])
+    b_ls = -np.concatenate([W @ Phi @ x0, np.zeros(N * m)])
+    res = lsq_linear(A_ls, b_ls, bounds=(-u_max, u_max), method='bvls', tol=1e-14)
+    return res.x.reshape(N, m)
+
+
 def test_reset_and_warm_start_give_the_same_answer():
-    mpc = LinearMPC(AD, BD, Q, R, 20, u_min=[-U_MAX], u_max=[U_MAX])
-    first = mpc.solve([1.0, 0.0])
+    # every solve -- fresh, warm-started from other states, after reset -- against the same
+    # QP solved by an independent solver (scipy's BVLS); the input bound is active at x0
+    Qf = solve_discrete_are(AD, BD, Q, R)
+    x0 = np.array([1.0, 0.0])
+    ref = box_constrained_mpc_reference(AD, BD, Q, R, Qf, 20, x0, U_MAX)
+    assert ref[0, 0] == pytest.approx(-U_MAX)
+    mpc = LinearMPC(AD, BD, Q, R, 20, Qf=Qf, u_min=[-U_MAX], u_max=[U_MAX])
+    first = mpc.solve(x0)
+    np.testing.assert_allclose(first.u_seq, ref, atol=1e-6)
     for x in ([0.9, -0.2], [0.7, -0.3]):
-        mpc.solve(x)
+        warm = mpc.solve(x)
+        np.testing.assert_allclose(
+            warm.u_seq, box_constrained_mpc_reference(AD, BD, Q, R, Qf, 20, np.array(x), U_MAX),
+            atol=1e-6)
     mpc.reset()
-    again = mpc.solve([1.0, 0.0])
-    fresh = LinearMPC(AD, BD, Q, R, 20, u_min=[-U_MAX], u_max=[U_MAX]).solve([1.0, 0.0])
-    assert np.allclose(again.u, first.u, atol=1e-6) and np.allclose(fresh.u, first.u, atol=1e-6)
+    again = mpc.solve(x0)
+    fresh = LinearMPC(AD, BD, Q, R, 20, u_min=[-U_MAX], u_max=[U_MAX]).solve(x0)  # default Qf
+    np.testing.assert_allclose(again.u_seq, ref, atol=1e-6)
+    np.testing.assert_allclose(fresh.u_seq, ref, atol=1e-6)
 
 
 def test_bad_arguments():

@@ -73,8 +73,24 @@ def test_sliding_row_is_right_normal_with_notes_sign():
 
 
 def test_castor_row_carries_the_offset():
-    w = Wheel('castor', 0.3, 0.4, 0.5, 0.05, d=0.02)
-    assert sliding_row(w)[2] == pytest.approx(0.02 + 0.5 * math.sin(0.4))
+    # independent geometry: the castor's contact point C lies d from its steering axis A
+    # (l, alpha from P) along the wheel's rolling direction e; it moves with the chassis,
+    # v + omega x C, and swivels about A at beta_dot, beta_dot z x (d e). Its velocity along
+    # the axle n (the sliding direction) is the castor's sliding constraint:
+    # n . v_C = row . xi_dot_R + d beta_dot
+    for _ in range(20):
+        alpha, beta = RNG.uniform(-math.pi, math.pi, 2)
+        l, d = RNG.uniform(0.05, 0.6), RNG.uniform(0.005, 0.1)
+        w = Wheel('castor', alpha, beta, l, 0.05, d=d)
+        e = np.array([math.sin(alpha + beta), -math.cos(alpha + beta)])
+        n = np.array([math.cos(alpha + beta), math.sin(alpha + beta)])
+        c = l * np.array([math.cos(alpha), math.sin(alpha)]) + d * e
+        xi, beta_dot = RNG.normal(size=3), RNG.normal()
+        v_c = contact_velocity(xi, *c) + beta_dot * d * np.array([-e[1], e[0]])
+        assert sliding_row(w) @ xi + d * beta_dot == pytest.approx(v_c @ n, abs=1e-12)
+        # a standard wheel is the castor without the offset
+        std = sliding_row(Wheel('fixed', alpha, beta, l, 0.05))
+        assert std @ xi == pytest.approx(contact_velocity(xi, *(c - d * e)) @ n, abs=1e-12)
 
 
 # ---------------------------------------------------------------------------------------------
