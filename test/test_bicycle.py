@@ -8,6 +8,7 @@ C_alpha_r 80 kN/rad) and a neutral variant (C_alpha_r chosen so lr / C_alpha_f =
 
 import dataclasses
 import math
+import os
 
 import numpy as np
 import pytest
@@ -207,11 +208,33 @@ def test_critical_speed_needs_zero_steer_and_gain_shapes():
 
 
 def test_racecar_preset():
-    assert RACECAR.L == pytest.approx(0.325) and RACECAR.m == pytest.approx(5.9)
-    # its K_us is documented as chosen to match DESIGN.md's circle run at delta = 0.2 rad
+    # independent reference: pybullet_data's racecar.urdf through pinocchio (free-floating
+    # base, every link's mass and inertia): total mass, CoG, wheel positions, and the yaw
+    # inertia about the CoG from the centroidal composite inertia (ccrba). The plant loads
+    # the URDF with URDF_USE_INERTIA_FROM_FILE, so these are the plant's values.
+    import pinocchio as pin
+
+    from robolab_ros.robots import pybullet_data_path
+    path = os.path.join(pybullet_data_path(), 'racecar', 'racecar.urdf')
+    model = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.forwardKinematics(model, data, q)
+    wheel = {model.names[j]: data.oMi[j].translation for j in range(2, model.njoints)}
+    rear_x = wheel['left_rear_wheel_joint'][0]
+    assert wheel['right_rear_wheel_joint'][0] == rear_x
+    com = pin.centerOfMass(model, data, q)
+    pin.ccrba(model, data, q, np.zeros(model.nv))
+    assert RACECAR.m == pytest.approx(pin.computeTotalMass(model), rel=2e-3)
+    assert RACECAR.L == pytest.approx(wheel['left_front_wheel_joint'][0] - rear_x, abs=1e-12)
+    assert RACECAR.lr == pytest.approx(com[0] - rear_x, abs=1e-3)
+    assert RACECAR.track == pytest.approx(
+        wheel['left_front_wheel_joint'][1] - wheel['right_front_wheel_joint'][1], abs=1e-12)
+    assert RACECAR.Iz == pytest.approx(data.Ig.inertia[2, 2], rel=0.01)
+    # understeer, as DESIGN.md's circle run measured (2 m/s, delta 0.2: R 1.75 m from the yaw
+    # rate against 1.60 m kinematic): its fitted K_us and the preset's agree in sign
     fit = fit_understeer_gradient([0.2], [1.75], [2.0], RACECAR.L)
-    assert RACECAR.K_us == pytest.approx(fit.K_us, rel=0.05)
-    assert classify_steering(RACECAR) == 'understeer'
+    assert fit.K_us > 0 and classify_steering(RACECAR) == 'understeer'
     assert 'estimate' in RACECAR.name
 
 

@@ -107,8 +107,9 @@ PASSENGER_CAR = VehicleParams(m=1500.0, Iz=2500.0, lf=1.2, lr=1.4, c_alpha_f=80e
 
 #: pybullet_data's ``racecar/racecar.urdf`` (1:10 scale, front-steered, rear-driven).
 #: From the URDF: total mass 5.89 kg, wheelbase 0.325 m, track 0.2 m, wheel radius 0.05 m,
-#: CoG 0.155 m ahead of the rear axle (lr = 0.155, lf = 0.170), Iz about the CoG 0.12 kg m^2
-#: (summed from the URDF inertias; PyBullet uses them only with URDF_USE_INERTIA_FROM_FILE).
+#: CoG 0.155 m ahead of the rear axle (lr = 0.155, lf = 0.170), Iz about the CoG 0.248 kg m^2
+#: (every link's izz plus its m d^2 about the CoG, = pinocchio's centroidal inertia; the plant
+#: loads the URDF with URDF_USE_INERTIA_FROM_FILE; the earlier 0.12 left out the m d^2).
 #: Steering hinges are limited to +-1.0 rad in the URDF; 0.6 rad is used here.
 #: The cornering stiffnesses are ESTIMATES, not identified: PyBullet's contact friction
 #: (lateral friction 0.5) has no slip-stiffness parameter. They are chosen as C = c * F_z with
@@ -118,7 +119,7 @@ PASSENGER_CAR = VehicleParams(m=1500.0, Iz=2500.0, lf=1.2, lr=1.4, c_alpha_f=80e
 #: same run gives 0.39 rad (the tyres saturate near a_y = 0.34 g), so identify K_us in the
 #: linear range with :func:`fit_understeer_gradient` from steady-state circle runs (9.6) before
 #: relying on the feedforward (10.14).
-RACECAR = VehicleParams(m=5.9, Iz=0.12, lf=0.170, lr=0.155, c_alpha_f=170.0,
+RACECAR = VehicleParams(m=5.9, Iz=0.248, lf=0.170, lr=0.155, c_alpha_f=170.0,
                         c_alpha_r=300.0, track=0.2, max_steer=0.6,
                         name='pybullet racecar (tyre stiffnesses estimated)')
 
