@@ -135,7 +135,8 @@ def box_constrained_mpc_reference(Ad, Bd, Q, R, Qf, N, x0, u_max):
     Gamma = np.zeros((N * n, N * m))
     for k in range(1, N + 1):
         for j in range(k):
-            Gamma[(k - 1) * n:k * n, j * m:(j + 1) * m] = np.linalg.matrix_power(Ad, k - 1 - j) @ Bd
+            Ak = np.linalg.matrix_power(Ad, k - 1 - j)
+            Gamma[(k - 1) * n:k * n, j * m:(j + 1) * m] = Ak @ Bd
     W = np.kron(np.eye(N), np.linalg.cholesky(Q).T)
     W[-n:, -n:] = np.linalg.cholesky(Qf).T
     Rh = np.kron(np.eye(N), np.linalg.cholesky(R).T)
