@@ -3,6 +3,8 @@
     robolab launch GRAPH [options]   start a graph (see ``robolab launch GRAPH --help``)
     robolab run NODE [--ros-args …]  run one node
     robolab bag record|play|info …   rosbag2 tools
+    robolab report BAG [-o DIR]      an HTML page of plots of a recorded run
+    robolab plot KIND …              control-design plots (step, bode, nyquist, ...)
 
 Argument errors, unknown graphs, nodes or parameters exit with code 2 and one line naming
 the bad value and listing the valid ones.
@@ -19,6 +21,8 @@ from robolab_ros.nodes.registry import NODES, PLANNED_NODES
 USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info} ...\n'
          f'  graphs: {", ".join(GRAPHS)}\n'
          f'  nodes: {", ".join(NODES)}')
+USAGE += ('\n  plots: robolab report BAG [-o DIR], '
+          'robolab plot step|bode|nyquist|pzmap|profile|yaw-rate ...')
 
 
 def _error(msg):
@@ -57,7 +61,16 @@ def bag(argv):
     return cli.main(argv)
 
 
+def report(argv):
+    return importlib.import_module('robolab_ros.report.cli').main(argv)
+
+
+def plot(argv):
+    return importlib.import_module('robolab_ros.plotting.cli').main(argv)
+
+
 COMMANDS = {'launch': launch, 'run': run, 'bag': bag}
+COMMANDS.update(report=report, plot=plot)
 
 
 def main(argv=None):
