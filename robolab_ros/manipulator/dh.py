@@ -77,6 +77,20 @@ class DHLink:
                              f'upper limit {self.upper}')
 
 
+def joint_vector(q, joint_names, name='q'):
+    """``q`` as a finite float array with one value per joint, or a DimensionError /
+    InputError naming ``name``, the lengths and the joints."""
+    arr = np.asarray(q, dtype=float)
+    n = len(joint_names)
+    if arr.shape != (n,):
+        got = arr.shape[0] if arr.ndim == 1 else f'shape {arr.shape}'
+        raise DimensionError(f'{name} has length {got}; expected {n} '
+                             f'(joints {list(joint_names)})')
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f'{name} must be finite; got {arr.tolist()}')
+    return arr
+
+
 def dh_standard(a, alpha, d, theta):
     """^{i-1}T_i = Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha), 4x4 (7.1), (7.2)."""
     ct, st = math.cos(theta), math.sin(theta)
@@ -135,14 +149,7 @@ class DHChain:
                         for lk in self.links]
 
     def _q(self, q):
-        arr = np.asarray(q, dtype=float)
-        if arr.shape != (self.nq,):
-            got = arr.shape[0] if arr.ndim == 1 else f'shape {arr.shape}'
-            raise DimensionError(f'q has length {got}; expected {self.nq} '
-                                 f'(joints {list(self.joint_names)})')
-        if not np.all(np.isfinite(arr)):
-            raise InputError(f'q must be finite; got {arr.tolist()}')
-        return arr
+        return joint_vector(q, self.joint_names)
 
     def link_transform(self, i, qi):
         """^{i-1}T_i (4x4) of link i = 1..n at joint value ``qi`` (rad or m) (7.2)."""
