@@ -12,13 +12,11 @@ from robolab_ros.launch.launcher import launch_main
 
 
 def ready(params):
-    """The nodes that subscribe to /joint_states from the start: the generator, the endpoint
-    controller, and the joint controller in joint mode (the planner subscribes only while a
-    goal needs the state)."""
-    names = ['trajectory_generator', 'endpoint_controller']
-    if params.get('joint_controller', {}).get('mode', 'joint') == 'joint':
-        names.append('joint_controller')
-    return names
+    """The nodes that subscribe to /joint_states from the start: the generator and the
+    controller that commands the plant (the planner subscribes only while a goal needs the
+    state; in joint mode the endpoint controller only while its pose has a subscriber)."""
+    joint = params.get('joint_controller', {}).get('mode', 'joint') == 'joint'
+    return ['trajectory_generator', 'joint_controller' if joint else 'endpoint_controller']
 
 
 # what `--record` subscribes to before the nodes start (INTERFACES.md "Manipulator")

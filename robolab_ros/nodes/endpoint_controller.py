@@ -25,7 +25,9 @@ environment exerts on the tool, in the sensor frame named by ``header.frame_id``
 Diagnostics, in the endpoint modes: ``/endpoint_controller/reference`` (PoseStamped, the
 sampled reference pose) and ``/endpoint_controller/wrench`` (WrenchStamped, F_m: the
 measured wrench the endpoint exerts on the environment, base frame, about the endpoint),
-both at the control rate. In joint mode the node only computes and publishes the pose.
+both at the control rate. In joint mode the node only computes and publishes the pose, and
+only while ``/endpoint_controller/pose`` has a subscriber (it follows ``/joint_states`` from
+the moment one matches).
 
 Safety: in ``endpoint_force`` mode a sensor reading older than ``wrench_timeout`` s (or none
 yet) turns the force axes into position axes holding the present pose, with a throttled
@@ -36,6 +38,7 @@ import sys
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -280,11 +283,17 @@ class EndpointControllerNode(Node):
         self.wrench_msg = WrenchStamped()
         self.wrench_msg.header.frame_id = p.base_frame
         self.command = Float64MultiArray()
-        self.pose_pub = self.create_publisher(PoseStamped, POSE_TOPIC, 10)
         self.cmd_pub = None
-        # depth 1: a control tick always uses the newest state (a late tick skips the
-        # states it missed instead of queueing delay)
-        self.create_subscription(JointState, JOINT_STATES, self._on_state, 1)
+        self.state_sub = None
+        if self.commanding:
+            self.pose_pub = self.create_publisher(PoseStamped, POSE_TOPIC, 10)
+            self._follow_states(True)
+        else:
+            # joint mode only measures: follow /joint_states only while someone subscribes
+            # to the pose (a recorder, a probe), so an idle graph does not pay 500 Hz for it
+            self.pose_pub = self.create_publisher(
+                PoseStamped, POSE_TOPIC, 10,
+                event_callbacks=PublisherEventCallbacks(matched=self._on_pose_matched))
         if self.commanding:
             # joint mode only measures: no sensor, trajectory or reference inputs (the plant
             # publishes the wrist wrench only while someone listens)
@@ -304,10 +313,14 @@ class EndpointControllerNode(Node):
             + f', null space {p.null_space_task}, dynamics {p.dynamics}')
 
     def _report(self):
+        if not self.commanding:
+            if self.state_sub is None:
+                return OK, 'joint mode: idle (no subscriber to the pose)', {}
+            if self.last_stamp is None:
+                return WARN, 'no /joint_states yet', {}
+            return OK, 'joint mode: measuring the endpoint pose', {}
         if self.last_stamp is None:
             return WARN, 'no /joint_states yet', {}
-        if not self.commanding:
-            return OK, 'joint mode: measuring the endpoint pose', {}
         extra = {}
         if self.p.mode == 'endpoint_force':
             extra['force reading'] = 'stale' if self.stale_hold is not None else 'fresh'
@@ -394,6 +407,20 @@ class EndpointControllerNode(Node):
         if t - stamp > self.p.wrench_timeout:
             return None
         return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
+
+    def _follow_states(self, follow):
+        if follow and self.state_sub is None:
+            # depth 1: a control tick always uses the newest state (a late tick skips the
+            # states it missed instead of queueing delay)
+            self.state_sub = self.create_subscription(JointState, JOINT_STATES,
+                                                      self._on_state, 1)
+        elif not follow and self.state_sub is not None:
+            self.destroy_subscription(self.state_sub)
+            self.state_sub = None
+            self.last_stamp = None
+
+    def _on_pose_matched(self, info):
+        self._follow_states(info.current_count > 0)
 
     def _on_state(self, msg):
         t0 = self.tick_timer.start()
