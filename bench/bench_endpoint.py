@@ -136,7 +136,11 @@ class _EndpointTick:
         line = CartesianLine(T0, T1, profile='quintic', duration=1.0)
         t = line.sample_times(0.05)
         P, tw, ac = line.sample(t)
-        self.traj = ec.TimedTrajectory(ec.EndpointTrajectory(t, P, tw, ac), 0.0)
+        # the baseline has the trajectory classes in endpoint_control, today's tree in
+        # trajectories.endpoint
+        from robolab_ros.trajectories import endpoint as current
+        traj = ec if hasattr(ec, 'TimedTrajectory') else current
+        self.traj = traj.TimedTrajectory(traj.EndpointTrajectory(t, P, tw, ac), 0.0)
         self.F_r = np.array([0.0, 0.0, -10.0, 0.0, 0.0, 0.0])
         self.f, self.m = np.array([0.0, 0.0, 8.0]), np.array([0.0, 0.01, 0.0])
         self.t = 0.0

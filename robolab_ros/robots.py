@@ -12,6 +12,10 @@ from robolab_ros.errors import InputError
 IIWA_JOINTS = tuple(f'lbr_iiwa_joint_{i}' for i in range(1, 8))
 IIWA_BASE_FRAME = 'lbr_iiwa_link_0'
 IIWA_TIP_FRAME = 'lbr_iiwa_link_7'
+# the pose the demo, the tests and config/manipulator.yaml start from (rad, IIWA_JOINTS order)
+IIWA_READY = (0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0)
+# the ready pose with the flange pointing straight down (joint 6 turned to 1.2416 rad)
+IIWA_TOOL_DOWN = (0.0, 0.6, 0.0, -1.3, 0.0, 1.2416, 0.0)
 PLANAR_2DOF_JOINTS = ('joint_1', 'joint_2')
 
 _HERE = os.path.dirname(os.path.abspath(__file__))

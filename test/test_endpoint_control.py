@@ -11,13 +11,14 @@ import pytest
 
 from robolab_ros import rotations
 from robolab_ros.control import endpoint_control as ec
-from robolab_ros.control.endpoint_control import (CartesianReference, EndpointControlParams,
-                                                  EndpointController, EndpointTrajectory,
-                                                  TimedTrajectory, dls_with_null_space,
+from robolab_ros.control.endpoint_control import (EndpointControlParams,
+                                                  EndpointController, dls_with_null_space,
                                                   dynamic_null_space_torque, limit_twist,
                                                   pose_error, scale_to_joint_limits,
                                                   wrench_on_environment)
 from robolab_ros.errors import DimensionError, InputError
+from robolab_ros.trajectories.endpoint import (CartesianReference, EndpointTrajectory,
+                                              TimedTrajectory)
 from robolab_ros.manipulator.inverses import DLSParams, adaptive_damping, dls_inverse
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.manipulator.task_dynamics import (cartesian_impedance_force,
@@ -393,32 +394,3 @@ def test_trajectory_rejects_bad_input():
     bad[0, 0] = 2.0
     with pytest.raises(InputError, match=r'poses\[0\]'):
         EndpointTrajectory([0.0], [bad])
-
-
-def test_trajectory_message_conversion():
-    from geometry_msgs.msg import Transform, Twist
-    from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
-
-    from robolab_ros.nodes.endpoint_controller import trajectory_from_msg
-    msg = MultiDOFJointTrajectory()
-    with pytest.raises(InputError, match='points is empty'):
-        trajectory_from_msg(msg)
-    for k in range(2):
-        pt = MultiDOFJointTrajectoryPoint()
-        tf = Transform()
-        tf.translation.x = 0.1 * k
-        tf.rotation.w = 1.0
-        pt.transforms = [tf]
-        pt.velocities = [Twist()] if k == 0 else []
-        pt.time_from_start.sec = k
-        msg.points.append(pt)
-    with pytest.raises(InputError, match='1 of 2 points have velocities'):
-        trajectory_from_msg(msg)
-    msg.points[0].velocities = []
-    times, poses, twists, accels = trajectory_from_msg(msg)
-    np.testing.assert_allclose(times, [0.0, 1.0])
-    np.testing.assert_allclose(poses[1][:3, 3], [0.1, 0.0, 0.0])
-    assert twists is None and accels is None
-    msg.points[1].transforms[0].rotation.w = 0.5
-    with pytest.raises(InputError, match=r'points\[1\].transforms\[0\].rotation has norm'):
-        trajectory_from_msg(msg)

@@ -24,14 +24,15 @@ from endpoint_graph import write_config
 from probe import Launched, Probe
 from robolab_ros.control.lti import step_metrics
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.nodes.endpoint_controller import trajectory_to_msg
-from robolab_ros.robots import IIWA_JOINTS, resolve_urdf
+from robolab_ros.robots import (IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_READY, IIWA_TOOL_DOWN,
+                                resolve_urdf)
+from robolab_ros.ros.conversions import endpoint_trajectory_msg
 from robolab_ros.trajectories.cartesian import CartesianLine
 from support import reserve_domain_id, ros_env, start, stop, wait_for
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-READY = [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]
-TOOL_DOWN = [0.0, 0.6, 0.0, -1.3, 0.0, 1.2416, 0.0]     # the flange pointing straight down
+READY = list(IIWA_READY)
+TOOL_DOWN = list(IIWA_TOOL_DOWN)     # the flange pointing straight down
 TOOL = [0.0, 0.0, 0.07]                                  # a spherical tool tip, 15 mm radius
 TABLE = ['manipulator_plant.contact_surface=true',
          'manipulator_plant.surface_position=[0.616, 0.0, 0.358]',   # top 3 mm below the tip
@@ -158,7 +159,7 @@ def trajectory_msg(line, t_start, period=0.01):
     """A MultiDOFJointTrajectory of ``line`` (CartesianLine) starting at sim time t_start."""
     t = line.sample_times(period)
     poses, twists, accels = line.sample(t)
-    return trajectory_to_msg(t, poses, twists, accels, t_start)
+    return endpoint_trajectory_msg(t, poses, twists, accels, t_start, frame=IIWA_BASE_FRAME)
 
 
 def endpoint_path(q, tool=None):

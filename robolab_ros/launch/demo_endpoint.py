@@ -20,8 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from robolab_ros.launch.domains import reserve_domain_id
+from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_TOOL_DOWN
 
-TOOL_DOWN = [0.0, 0.6, 0.0, -1.3, 0.0, 1.2416, 0.0]
+TOOL_DOWN = list(IIWA_TOOL_DOWN)
 TOOL = [0.0, 0.0, 0.07]
 TABLE = ('manipulator_plant.contact_surface=true',
          'manipulator_plant.surface_position=[0.616, 0.0, 0.358]',
@@ -70,7 +71,7 @@ def run_endpoint_scenario(sc, log_dir, command=None):
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     from robolab_ros.manipulator.model import RobotModel
-    from robolab_ros.nodes.endpoint_controller import trajectory_to_msg
+    from robolab_ros.ros.conversions import endpoint_trajectory_msg
     from robolab_ros.nodes.runtime import make_executor
     from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, iiwa_urdf_path
     from robolab_ros.trajectories.cartesian import CartesianLine
@@ -131,7 +132,8 @@ def run_endpoint_scenario(sc, log_dir, command=None):
                 T1[:3, 3] += [0.0, 0.25, -0.1]
                 line = CartesianLine(T0, T1, profile='trapezoidal', v_max=0.2, a_max=1.0)
                 t = line.sample_times(0.01)
-                traj_pub.publish(trajectory_to_msg(t, *line.sample(t), t_start=now + 0.3))
+                traj_pub.publish(endpoint_trajectory_msg(t, *line.sample(t), t_start=now + 0.3,
+                                                         frame=IIWA_BASE_FRAME))
                 goal.update(line=line, t0=now + 0.3)
                 stage = 1
             elif stage == 0 and sc.kind == 'force':
@@ -148,7 +150,8 @@ def run_endpoint_scenario(sc, log_dir, command=None):
                 T = model.fk(q)
                 d = (T[:3, 3] - shoulder) / np.linalg.norm(T[:3, 3] - shoulder)
                 T[:3, 3] = shoulder + d * (reach + 0.5)
-                traj_pub.publish(trajectory_to_msg([0.0], [T], t_start=now + 0.2))
+                traj_pub.publish(endpoint_trajectory_msg([0.0], [T], t_start=now + 0.2,
+                                                         frame=IIWA_BASE_FRAME))
                 goal.update(t0=now + 0.2)
                 stage = 1
         code = proc.wait()

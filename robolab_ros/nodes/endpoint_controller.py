@@ -37,37 +37,31 @@ warning, so a lost sensor never makes the arm push blindly.
 import sys
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from robolab_ros import rotations
 from robolab_ros.control.endpoint_control import (DYNAMICS, INTERFACES, MODES,
-                                                  NULL_SPACE_TASKS, CartesianReference,
-                                                  EndpointControlParams, EndpointController,
-                                                  EndpointTrajectory, TimedTrajectory,
-                                                  wrench_on_environment)
+                                                  NULL_SPACE_TASKS, EndpointControlParams)
+from robolab_ros.control.endpoint_loop import EndpointLoop
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.inverses import DLSParams
 from robolab_ros.manipulator.model import RobotModel
+from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive, priority)
-from robolab_ros.nodes.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
+from robolab_ros.robots import (IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_READY, IIWA_TIP_FRAME,
+                                resolve_urdf)
+from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
-from robolab_ros.ros.topics import COMMAND_TOPICS, JOINT_STATES
-from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
-
-TRAJECTORY_TOPIC = '/endpoint_controller/trajectory'
-WRENCH_REFERENCE_TOPIC = '/endpoint_controller/wrench_reference'
-POSE_TOPIC = '/endpoint_controller/pose'
-REFERENCE_TOPIC = '/endpoint_controller/reference'
-MEASURED_WRENCH_TOPIC = '/endpoint_controller/wrench'
-FT_TOPIC = '/force_torque_sensor_broadcaster/wrench'
-READY = [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]
+from robolab_ros.ros.topics import (COMMAND_TOPICS, ENDPOINT_POSE, ENDPOINT_REFERENCE,
+                                    ENDPOINT_TRAJECTORY, ENDPOINT_WRENCH, FORCE_TORQUE,
+                                    JOINT_STATES, WRENCH_REFERENCE)
+from robolab_ros.trajectories.endpoint import EndpointTrajectory
 
 
 def _bools(length):
@@ -126,7 +120,7 @@ PARAMETERS = {
                                   'M)', non_negative),
     'null_space_damping': Param(5.0, 'D_N of the dynamic null space, 1/s (times M)',
                                 non_negative),
-    'posture': Param(list(READY), "target of the 'posture' task, rad", finite_list()),
+    'posture': Param(list(IIWA_READY), "target of the 'posture' task, rad", finite_list()),
     'max_joint_velocity': Param([1.5] * 7, 'joint speed limit, rad/s', finite_list()),
     'max_joint_acceleration': Param([30.0] * 7, 'joint acceleration limit of the velocity '
                                     'laws, rad/s^2', finite_list()),
@@ -146,84 +140,6 @@ PARAMETERS = {
     'wrench_timeout': Param(0.2, 'force mode: F/T readings older than this (s of sim time) '
                             'are stale', positive),
 }
-
-
-def _fill_pose(msg, T, stamp):
-    """Write transform ``T`` (4, 4) and ``stamp`` into PoseStamped ``msg`` in place."""
-    msg.header.stamp = stamp
-    p, o = msg.pose.position, msg.pose.orientation
-    p.x, p.y, p.z = T[:3, 3].tolist()
-    o.w, o.x, o.y, o.z = rotations.quat_from_matrix(T[:3, :3]).tolist()
-    return msg
-
-
-def _vec3(v):
-    return [v.x, v.y, v.z]
-
-
-def trajectory_from_msg(msg):
-    """(times (N,), poses (N, 4, 4), twists or None, accels or None) of a
-    MultiDOFJointTrajectory; raises InputError naming the field and value."""
-    if not msg.points:
-        raise InputError('points is empty; expected at least one point')
-    times, poses, twists, accels = [], [], [], []
-    for k, pt in enumerate(msg.points):
-        if not pt.transforms:
-            raise InputError(f'points[{k}].transforms is empty; expected the endpoint pose')
-        tf = pt.transforms[0]
-        q = np.array([tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z])
-        p = np.array(_vec3(tf.translation))
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(p))):
-            raise InputError(f'points[{k}].transforms[0] is not finite: translation '
-                             f'{p.tolist()}, rotation (w, x, y, z) {q.tolist()}')
-        norm = float(np.linalg.norm(q))
-        if abs(norm - 1.0) > 1e-3:
-            raise InputError(f'points[{k}].transforms[0].rotation has norm {norm:.6g}; '
-                             f'expected a unit quaternion')
-        poses.append(rotations.make_transform(rotations.quat_to_matrix(q / norm), p))
-        times.append(pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9)
-        if pt.velocities:
-            v = pt.velocities[0]
-            twists.append(_vec3(v.linear) + _vec3(v.angular))
-        if pt.accelerations:
-            a = pt.accelerations[0]
-            accels.append(_vec3(a.linear) + _vec3(a.angular))
-    n = len(poses)
-    for name, rows in (('velocities', twists), ('accelerations', accels)):
-        if rows and len(rows) != n:
-            raise InputError(f'{len(rows)} of {n} points have {name}; give them on every '
-                             f'point or on none')
-    return (np.array(times), np.array(poses), np.array(twists) if twists else None,
-            np.array(accels) if accels else None)
-
-
-def trajectory_to_msg(times, poses, twists=None, accels=None, t_start=0.0,
-                      frame=IIWA_BASE_FRAME):
-    """The MultiDOFJointTrajectory of timed endpoint points (the inverse of
-    :func:`trajectory_from_msg`); ``t_start`` (s, sim time) goes to ``header.stamp`` (0: start
-    on receipt)."""
-    msg = MultiDOFJointTrajectory()
-    msg.header.frame_id = frame
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(t_start * 1e9)), 10**9)
-    msg.joint_names = ['endpoint']
-    for k, t in enumerate(times):
-        T = poses[k]
-        pt = MultiDOFJointTrajectoryPoint()
-        tf = Transform()
-        tf.translation.x, tf.translation.y, tf.translation.z = (float(v) for v in T[:3, 3])
-        x, y, z, w = rotations.quat_to_xyzw(rotations.quat_from_matrix(T[:3, :3]))
-        tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = (float(x), float(y),
-                                                                       float(z), float(w))
-        pt.transforms = [tf]
-        for rows, field in ((twists, 'velocities'), (accels, 'accelerations')):
-            if rows is not None:
-                tw = Twist()
-                tw.linear.x, tw.linear.y, tw.linear.z = (float(c) for c in rows[k][:3])
-                tw.angular.x, tw.angular.y, tw.angular.z = (float(c) for c in rows[k][3:])
-                setattr(pt, field, [tw])
-        pt.time_from_start.sec, pt.time_from_start.nanosec = divmod(int(round(t * 1e9)), 10**9)
-        msg.points.append(pt)
-    return msg
 
 
 class EndpointControllerNode(Node):
@@ -255,20 +171,10 @@ class EndpointControllerNode(Node):
                 dls=DLSParams(p.dls_epsilon, p.dls_lambda_max))
         except InputError as exc:
             raise ParameterError(f'endpoint controller parameters: {exc}') from None
-        self.ctrl = EndpointController(self.model, params)
-        # a copy that holds every axis in position: used when the F/T reading is stale
-        self.ctrl_hold = EndpointController(self.model, EndpointControlParams(
-            **{**params.__dict__, 'mode': 'endpoint_position'}))
+        self.loop = EndpointLoop(self.model, params, p.wrench_timeout)
         self.commanding = p.mode != 'joint'
         self.reader = JointStateReader(self.joints, self.get_logger())
-        self.last_stamp = None
-        self.trajectory = None        # TimedTrajectory
-        self.pending = None           # a trajectory message that came before the first state
-        self.hold = None              # CartesianReference held without a trajectory
-        self.wrench_ref = np.zeros(6)
-        self.ft = None                # (stamp s, frame, force (3,), torque (3,))
-        self.stale_hold = None        # reference frozen while the F/T reading is stale
-        self.q_last = None
+        self.last_stamp = None        # joint mode: the latest state measured
         self.ticks = 0
         self.diag = NodeDiagnostics(self, report=self._report)
         self.gaps = InputGaps(self.diag, self.get_logger())
@@ -286,26 +192,26 @@ class EndpointControllerNode(Node):
         self.cmd_pub = None
         self.state_sub = None
         if self.commanding:
-            self.pose_pub = self.create_publisher(PoseStamped, POSE_TOPIC, 10)
+            self.pose_pub = self.create_publisher(PoseStamped, ENDPOINT_POSE, 10)
             self._follow_states(True)
         else:
             # joint mode only measures: follow /joint_states only while someone subscribes
             # to the pose (a recorder, a probe), so an idle graph does not pay 500 Hz for it
             self.pose_pub = self.create_publisher(
-                PoseStamped, POSE_TOPIC, 10,
+                PoseStamped, ENDPOINT_POSE, 10,
                 event_callbacks=PublisherEventCallbacks(matched=self._on_pose_matched))
         if self.commanding:
             # joint mode only measures: no sensor, trajectory or reference inputs (the plant
             # publishes the wrist wrench only while someone listens)
-            self.ref_pub = self.create_publisher(PoseStamped, REFERENCE_TOPIC, 10)
-            self.wrench_pub = self.create_publisher(WrenchStamped, MEASURED_WRENCH_TOPIC, 10)
+            self.ref_pub = self.create_publisher(PoseStamped, ENDPOINT_REFERENCE, 10)
+            self.wrench_pub = self.create_publisher(WrenchStamped, ENDPOINT_WRENCH, 10)
             self.cmd_pub = self.create_publisher(Float64MultiArray,
                                                  COMMAND_TOPICS[p.command_interface], 10)
-            self.create_subscription(MultiDOFJointTrajectory, TRAJECTORY_TOPIC,
+            self.create_subscription(MultiDOFJointTrajectory, ENDPOINT_TRAJECTORY,
                                      self._on_trajectory, 10)
-            self.create_subscription(WrenchStamped, WRENCH_REFERENCE_TOPIC,
+            self.create_subscription(WrenchStamped, WRENCH_REFERENCE,
                                      self._on_wrench_ref, 10)
-            self.create_subscription(WrenchStamped, FT_TOPIC, self._on_ft, 1)
+            self.create_subscription(WrenchStamped, FORCE_TORQUE, self._on_ft, 1)
         law = params.law
         self.get_logger().info(
             f'mode {p.mode}, {p.command_interface} interface'
@@ -319,95 +225,53 @@ class EndpointControllerNode(Node):
             if self.last_stamp is None:
                 return WARN, 'no /joint_states yet', {}
             return OK, 'joint mode: measuring the endpoint pose', {}
-        if self.last_stamp is None:
+        if self.loop.last_t is None:
             return WARN, 'no /joint_states yet', {}
         extra = {}
         if self.p.mode == 'endpoint_force':
-            extra['force reading'] = 'stale' if self.stale_hold is not None else 'fresh'
-        doing = 'following a trajectory' if self.trajectory is not None else 'holding the pose'
-        level = WARN if self.stale_hold is not None else OK
-        return level, f'{self.p.mode}, {self.p.command_interface} interface, {doing}', extra
+            extra['force reading'] = 'stale' if self.loop.sensor_stale else 'fresh'
+        level = WARN if self.loop.sensor_stale else OK
+        return (level, f'{self.p.mode}, {self.p.command_interface} interface, '
+                f'{self.loop.status()}', extra)
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_trajectory(self, msg):
         frame = msg.header.frame_id
-        if frame not in ('', self.p.base_frame):
-            self.get_logger().error(f'rejected {TRAJECTORY_TOPIC}: header.frame_id {frame!r}; '
-                                    f'expected {self.p.base_frame!r}')
-            return
         try:
-            times, poses, twists, accels = trajectory_from_msg(msg)
-            traj = EndpointTrajectory(times, poses, twists, accels)
+            if frame not in ('', self.p.base_frame):
+                raise InputError(f'header.frame_id {frame!r}; expected {self.p.base_frame!r}')
+            traj = EndpointTrajectory(*conversions.endpoint_trajectory_arrays(msg))
         except InputError as exc:
-            self.get_logger().error(f'rejected {TRAJECTORY_TOPIC}: {exc}')
+            self.get_logger().error(f'rejected {ENDPOINT_TRAJECTORY}: {exc}')
             return
-        if self.last_stamp is None:
-            self.pending = (msg, traj)
-            return
-        self._start(msg, traj)
-
-    def _start(self, msg, traj):
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        t0 = stamp if stamp > 0 else self.last_stamp
-        current = self._reference(t0 if t0 > self.last_stamp else self.last_stamp)
-        self.trajectory = TimedTrajectory(traj, t0, start_reference=current)
-        self.stale_hold = None
+        t0 = self.loop.start_trajectory(traj, conversions.seconds(msg.header.stamp))
+        when = 'with the first joint state' if t0 is None else f'at t = {t0:.3f} s'
         self.get_logger().info(f'new endpoint trajectory: {len(traj.times)} points, '
-                               f'{traj.duration:.3f} s, starts at t = {t0:.3f} s')
+                               f'{traj.duration:.3f} s, starts {when}')
 
     def _on_wrench_ref(self, msg):
-        w = msg.wrench
-        F = np.array(_vec3(w.force) + _vec3(w.torque))
-        if not np.all(np.isfinite(F)):
-            self.get_logger().error(f'rejected {WRENCH_REFERENCE_TOPIC}: non-finite wrench '
-                                    f'{F.tolist()}')
+        frame = {'': 'base', self.p.base_frame: 'base', self.p.tip_frame: 'tip'}.get(
+            msg.header.frame_id)
+        try:
+            if frame is None:
+                raise InputError(f'header.frame_id {msg.header.frame_id!r}; expected '
+                                 f'{self.p.base_frame!r} or {self.p.tip_frame!r}')
+            F = self.loop.set_wrench_reference(np.concatenate(
+                conversions.wrench_arrays(msg.wrench)), frame)
+        except InputError as exc:
+            self.get_logger().error(f'rejected {WRENCH_REFERENCE}: {exc}')
             return
-        frame = msg.header.frame_id
-        if frame in ('', self.p.base_frame):
-            self.wrench_ref = F
-        elif frame == self.p.tip_frame and self.q_last is not None:
-            R = self.model.fk(self.q_last)[:3, :3]
-            self.wrench_ref = np.concatenate([R @ F[:3], R @ F[3:]])
-        else:
-            self.get_logger().error(f'rejected {WRENCH_REFERENCE_TOPIC}: header.frame_id '
-                                    f'{frame!r}; expected {self.p.base_frame!r} or '
-                                    f'{self.p.tip_frame!r}')
-            return
-        self.get_logger().info(f'wrench reference {np.round(self.wrench_ref, 3).tolist()} '
-                               f'(base frame)')
+        self.get_logger().info(f'wrench reference {np.round(F, 3).tolist()} (base frame)')
 
     def _on_ft(self, msg):
-        w = msg.wrench
-        f, m = np.array(_vec3(w.force)), np.array(_vec3(w.torque))
-        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(m))):
-            self.get_logger().warn(f'dropped {FT_TOPIC}: non-finite wrench {f.tolist()} '
-                                   f'{m.tolist()}', throttle_duration_sec=1.0)
-            return
-        frame = msg.header.frame_id
         try:
-            self.model.frame_id(frame)
-        except InputError:
-            self.get_logger().warn(f'dropped {FT_TOPIC}: header.frame_id {frame!r} is not a '
-                                   f'frame of the robot model', throttle_duration_sec=1.0)
-            return
-        self.ft = (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, frame, f, m)
+            self.loop.set_sensor_reading(conversions.seconds(msg.header.stamp),
+                                         msg.header.frame_id,
+                                         *conversions.wrench_arrays(msg.wrench))
+        except InputError as exc:
+            self.get_logger().warn(f'dropped {FORCE_TORQUE}: {exc}', throttle_duration_sec=1.0)
 
     # -- the tick --------------------------------------------------------------------------
-    def _reference(self, t):
-        if self.stale_hold is not None:
-            return self.stale_hold
-        if self.trajectory is not None:
-            return self.trajectory.sample(t)
-        return self.hold
-
-    def _measured_wrench(self, q, T, t):
-        if self.ft is None:
-            return None
-        stamp, frame, f, m = self.ft
-        if t - stamp > self.p.wrench_timeout:
-            return None
-        return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
-
     def _follow_states(self, follow):
         if follow and self.state_sub is None:
             # depth 1: a control tick always uses the newest state (a late tick skips the
@@ -434,50 +298,26 @@ class EndpointControllerNode(Node):
             self.diag.add('dropped joint states (malformed)')
             return
         t, q, qd = state
-        first = self.last_stamp is None
-        if not first and t <= self.last_stamp:
-            return
-        dt = None if first else t - self.last_stamp
-        self.last_stamp = t
-        self.q_last = q
-        if first:
-            self.hold = CartesianReference.hold(self.model.fk(q))
-            if self.pending is not None:
-                self._start(*self.pending)
-                self.pending = None
+        stamp = msg.header.stamp
         if not self.commanding:          # joint mode: measure and publish the pose, no more
-            self.pose_pub.publish(_fill_pose(self.pose_msg, self.model.fk(q), msg.header.stamp))
-            self.ticks += 1
+            if self.last_stamp is None or t > self.last_stamp:
+                self.last_stamp = t
+                self.pose_msg.header.stamp = stamp
+                conversions.fill_pose(self.pose_msg.pose, self.model.fk(q))
+                self.pose_pub.publish(self.pose_msg)
+                self.ticks += 1
             return
-        T = self.model.fk(q)
-        ref = self._reference(t)
-        ctrl = self.ctrl
-        F_m = self._measured_wrench(q, T, t)
-        if self.p.mode == 'endpoint_force' and F_m is None:
-            if self.stale_hold is None:
-                self.stale_hold = CartesianReference.hold(T)
-                self.ctrl_hold.q_command = self.ctrl.q_command
-                self.ctrl_hold.qdot_command = self.ctrl.qdot_command
-            self.get_logger().warn(f'no force/torque reading on {FT_TOPIC} for '
+        last = self.loop.last_t
+        tick = self.loop.update(t, q, qd)
+        if tick is None:
+            return
+        if tick.sensor_lost or self.loop.sensor_stale:
+            self.get_logger().warn(f'no force/torque reading on {FORCE_TORQUE} for '
                                    f'{self.p.wrench_timeout} s: holding the present pose',
                                    throttle_duration_sec=1.0)
-            ref, ctrl = self.stale_hold, self.ctrl_hold
-        elif self.stale_hold is not None and F_m is not None:
-            self.ctrl.q_command = self.ctrl_hold.q_command
-            self.ctrl.qdot_command = self.ctrl_hold.qdot_command
-            self.stale_hold = None
-            self.hold = CartesianReference.hold(T)
-            if self.trajectory is not None and self.trajectory.finished(t):
-                self.trajectory = None
-            ref = self._reference(t)
-        stamp = msg.header.stamp
-        if dt is None:
-            out_T = T
-        else:
-            self.gaps.update(dt)
-            # the law acts on the measured interval between states, not the nominal period
-            out = ctrl.update(q, qd, dt, ref, self.wrench_ref, F_m)
-            out_T = out.T
+        out = tick.command
+        if out is not None:
+            self.gaps.update(t - last)
             if out.command is not None:
                 self.command.data = out.command.tolist()
                 self.cmd_pub.publish(self.command)
@@ -486,16 +326,19 @@ class EndpointControllerNode(Node):
                     self.get_logger().info(f'limited this tick: {", ".join(out.limited)} '
                                            f'(DLS lambda {out.damping:.4g}, sigma_min '
                                            f'{out.sigma_min:.4g})', throttle_duration_sec=1.0)
-        self.pose_pub.publish(_fill_pose(self.pose_msg, out_T, stamp))
+        self.pose_msg.header.stamp = stamp
+        conversions.fill_pose(self.pose_msg.pose, tick.T)
+        self.pose_pub.publish(self.pose_msg)
         # the two diagnostic topics only while someone listens (a bag, a plot): each publish
         # costs ~100 us of CPU on this machine
         if self.ref_pub.get_subscription_count():
-            self.ref_pub.publish(_fill_pose(self.ref_msg, ref.T, stamp))
-        if F_m is not None and self.wrench_pub.get_subscription_count():
+            self.ref_msg.header.stamp = stamp
+            conversions.fill_pose(self.ref_msg.pose, tick.reference.T)
+            self.ref_pub.publish(self.ref_msg)
+        if tick.wrench is not None and self.wrench_pub.get_subscription_count():
             wm = self.wrench_msg
             wm.header.stamp = stamp
-            f, m = wm.wrench.force, wm.wrench.torque
-            f.x, f.y, f.z, m.x, m.y, m.z = F_m.tolist()
+            conversions.fill_wrench(wm.wrench, tick.wrench[:3], tick.wrench[3:])
             self.wrench_pub.publish(wm)
         self.ticks += 1
 

@@ -1,0 +1,173 @@
+"""The endpoint controller's loop: what it keeps between ticks, and what a tick does.
+
+:class:`EndpointController` is one law, one tick. Around it a running robot needs state and
+policy that are not the law: where the reference comes from (the pose measured at the first
+state, a trajectory that starts at its stamp, or one that arrived before the first state),
+the wrench reference in the frame it was given in, the wrist-sensor reading and its age, and
+the safety rule for a lost sensor. :class:`EndpointLoop` holds all of it, so the
+``endpoint_controller`` node only converts messages and publishes, and every rule here is
+testable without DDS.
+
+Safety rule (INTERFACES.md "Bad input"): in ``endpoint_force`` mode a sensor reading older
+than ``wrench_timeout`` s (or none yet) turns the force axes into position axes holding the
+pose of the moment the reading went stale -- a second controller of the same gains in
+``endpoint_position`` mode takes over from the first one's command state, and hands it back
+when readings come again, so a lost sensor never makes the arm push blindly and the command
+does not jump at either switch.
+"""
+
+from dataclasses import dataclass, replace
+from typing import Optional
+
+import numpy as np
+
+from robolab_ros.control.endpoint_control import (EndpointCommand, EndpointControlParams,
+                                                  EndpointController, wrench_on_environment)
+from robolab_ros.errors import InputError
+from robolab_ros.trajectories.endpoint import CartesianReference, TimedTrajectory
+
+
+@dataclass
+class EndpointTick:
+    """What one :meth:`EndpointLoop.update` did."""
+
+    T: np.ndarray                      # the endpoint pose to publish (measured, 4x4)
+    reference: CartesianReference      # the reference the law acted on
+    command: Optional[EndpointCommand]  # None on the first state (no interval yet)
+    wrench: Optional[np.ndarray]       # F_m (6,), base frame, or None (no fresh reading)
+    sensor_lost: bool = False          # True on the tick the F/T reading went stale
+
+
+class EndpointLoop:
+    """State and policy of the endpoint controller between ticks (see the module docstring).
+
+    Parameters
+    ----------
+    model : robolab_ros.manipulator.model.RobotModel
+    params : EndpointControlParams
+    wrench_timeout : float
+        s of sim time after which a wrist-sensor reading is stale.
+    """
+
+    def __init__(self, model, params: EndpointControlParams, wrench_timeout):
+        self.model = model
+        self.params = params
+        self.wrench_timeout = float(wrench_timeout)
+        self.ctrl = EndpointController(model, params)
+        self._hold_ctrl = EndpointController(model, replace(params, mode='endpoint_position'))
+        self.last_t = None                 # stamp (s) of the latest state acted on
+        self.q = None                      # its joint positions
+        self.trajectory = None             # TimedTrajectory being followed
+        self._pending = None               # (trajectory, t_start) that came before any state
+        self._hold = None                  # CartesianReference held without a trajectory
+        self._stale_hold = None            # reference frozen while the F/T reading is stale
+        self.wrench_reference = np.zeros(6)
+        self._ft = None                    # (stamp s, frame, force (3,), torque (3,))
+
+    # -- inputs ----------------------------------------------------------------------------
+    def start_trajectory(self, trajectory, t_start):
+        """Follow ``trajectory`` (an EndpointTrajectory) from ``t_start`` s, or from the next
+        state when ``t_start`` <= 0. It starts from the present reference (so an earlier
+        first point is reached smoothly). Returns the start time, or None when no state has
+        come yet (it then starts with the first one)."""
+        if self.last_t is None:
+            self._pending = (trajectory, t_start)
+            return None
+        t0 = t_start if t_start > 0 else self.last_t
+        current = self._reference(max(t0, self.last_t))
+        self.trajectory = TimedTrajectory(trajectory, t0, start_reference=current)
+        self._stale_hold = None
+        return t0
+
+    def set_wrench_reference(self, wrench, frame):
+        """The wrench (6,) the endpoint should exert, in ``'base'`` or ``'tip'`` frame (the
+        tip frame needs a state, to rotate it). Raises InputError naming the bad value."""
+        F = np.asarray(wrench, dtype=float)
+        if F.shape != (6,) or not np.all(np.isfinite(F)):
+            raise InputError(f'wrench {F.tolist()}: expected six finite numbers')
+        if frame == 'base':
+            self.wrench_reference = F
+        elif frame == 'tip':
+            if self.q is None:
+                raise InputError('a wrench reference in the tip frame needs a joint state '
+                                 'first (to rotate it into the base frame)')
+            R = self.model.fk(self.q)[:3, :3]
+            self.wrench_reference = np.concatenate([R @ F[:3], R @ F[3:]])
+        else:
+            raise InputError(f"frame {frame!r}: expected 'base' or 'tip'")
+        return self.wrench_reference
+
+    def set_sensor_reading(self, stamp, frame, force, torque):
+        """A wrist-sensor reading (the wrench the environment exerts on the tool, in the
+        model frame ``frame``) stamped ``stamp`` s. Raises InputError for a non-finite
+        reading or a frame the model lacks."""
+        f, m = np.asarray(force, dtype=float), np.asarray(torque, dtype=float)
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(m))):
+            raise InputError(f'non-finite wrench {f.tolist()} {m.tolist()}')
+        self.model.frame_id(frame)        # InputError naming the frame
+        self._ft = (float(stamp), frame, f, m)
+
+    # -- the tick --------------------------------------------------------------------------
+    @property
+    def sensor_stale(self):
+        return self._stale_hold is not None
+
+    def _reference(self, t):
+        if self._stale_hold is not None:
+            return self._stale_hold
+        if self.trajectory is not None:
+            return self.trajectory.sample(t)
+        return self._hold
+
+    def _measured_wrench(self, q, T, t):
+        if self._ft is None:
+            return None
+        stamp, frame, f, m = self._ft
+        if t - stamp > self.wrench_timeout:
+            return None
+        return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
+
+    def update(self, t, q, qd):
+        """One tick on the state stamped ``t`` s; None for a state not newer than the last.
+        The law acts on the measured interval since the last state, not a nominal period."""
+        if self.last_t is not None and t <= self.last_t:
+            return None
+        dt = None if self.last_t is None else t - self.last_t
+        self.last_t, self.q = t, q
+        T = self.model.fk(q)
+        if dt is None:
+            self._hold = CartesianReference.hold(T)
+            if self._pending is not None:
+                self.start_trajectory(*self._pending)
+                self._pending = None
+        ref = self._reference(t)
+        ctrl = self.ctrl
+        F_m = self._measured_wrench(q, T, t)
+        lost = False
+        if self.params.mode == 'endpoint_force' and F_m is None:
+            if self._stale_hold is None:
+                lost = True
+                self._stale_hold = ref = CartesianReference.hold(T)
+                self._hold_ctrl.q_command = self.ctrl.q_command
+                self._hold_ctrl.qdot_command = self.ctrl.qdot_command
+            ctrl = self._hold_ctrl
+        elif self._stale_hold is not None and F_m is not None:
+            self.ctrl.q_command = self._hold_ctrl.q_command
+            self.ctrl.qdot_command = self._hold_ctrl.qdot_command
+            self._stale_hold = None
+            self._hold = CartesianReference.hold(T)
+            if self.trajectory is not None and self.trajectory.finished(t):
+                self.trajectory = None
+            ref = self._reference(t)
+        if dt is None:
+            return EndpointTick(T, ref, None, F_m, lost)
+        out = ctrl.update(q, qd, dt, ref, self.wrench_reference, F_m)
+        return EndpointTick(out.T, ref, out, F_m, lost)
+
+    def status(self):
+        """One phrase for diagnostics: what the loop is doing."""
+        if self.last_t is None:
+            return 'no joint state yet'
+        if self._stale_hold is not None:
+            return 'holding the pose (force/torque reading stale)'
+        return 'following a trajectory' if self.trajectory is not None else 'holding the pose'
