@@ -578,7 +578,11 @@ class ManipulatorPlant(Node):
                                        'anyway')
                 return
             self.publish_clock()
-            executor.spin_once(timeout_sec=0.02)
+            # a fixed 20 ms wall period: spin_once returns at every event (and this process
+            # may run under SCHED_FIFO), so waiting on it alone made this loop a busy one
+            # that starved the nodes still starting (8711 /clock messages in 20 s, seen)
+            executor.spin_once(timeout_sec=0.0)
+            time.sleep(0.02)
 
     def _wait_for_answer(self, executor):
         deadline = time.monotonic() + self.p.lockstep_timeout
