@@ -46,31 +46,18 @@ from std_msgs.msg import (Bool, Float64MultiArray, MultiArrayDimension, MultiArr
 
 from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import Param, declare_all, non_negative, one_of, positive
-from robolab_ros.nodes.joint_states import stamp_seconds
 from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
+from robolab_ros.ros.qos import PLAN_QOS
 from robolab_ros.ros.topics import (BICYCLE_REFERENCE, LANE_VISIBLE, LATERAL_DIAGNOSTICS,
                                     LATERAL_MODE, LEAD_VEHICLE, ODOM, PLAN)
-from robolab_ros.nodes.vehicle_planner import arrays_from_path_msg, plan_qos
 from robolab_ros.vehicle.bicycle import RACECAR, yaw_rate_from_steer
 from robolab_ros.vehicle.lateral import (AutoSwitchController, PathController,
-                                         PathControllerParams, PathTracker, PreviewController,
-                                         PreviewParams, Stanley, StanleyParams, SwitchParams,
-                                         preview_offset_from_target)
-from robolab_ros.vehicle.planning import approach_speed, path_from_poses, point_in_body
-
-LAWS = ('stanley', 'path', 'preview', 'auto')
-
-#: Fields of /vehicle_lateral_controller/diagnostics, in order. t: sim time (s); y_e, psi_e:
-#: CoG lateral (m, left +) and heading (rad) error against /plan; delta: commanded steering
-#: (rad, left +); kappa: path curvature at the CoG's projection (1/m); s, distance_to_end:
-#: arc length of that projection and what is left (m); speed_cmd, u: commanded and measured
-#: speed (m/s); mode: MODE_CODES; y_e_front: front-axle lateral error (m); y_m: preview
-#: offset used (m, NaN when none); odom_age: now - /odom stamp (s); saturated: 1 when delta
-#: was clipped to max_steer.
-DIAGNOSTICS_LAYOUT = ('t', 'y_e', 'psi_e', 'delta', 'kappa', 's', 'distance_to_end',
-                      'speed_cmd', 'u', 'mode', 'y_e_front', 'y_m', 'odom_age', 'saturated')
-MODE_CODES = {'stanley': 0, 'path': 1, 'preview': 2, 'hold': 3, 'stopped': 4}
+                                         PathControllerParams, PreviewController,
+                                         PreviewParams, Stanley, StanleyParams, SwitchParams)
+from robolab_ros.vehicle.lateral_loop import DIAGNOSTICS_LAYOUT, LAWS, LateralLoop
+from robolab_ros.vehicle.planning import path_from_poses
 
 PARAMETERS = {
     'law': Param('path', 'lateral control law', one_of(*LAWS)),
@@ -122,20 +109,20 @@ class VehicleLateralController(Node):
             PathControllerParams.from_vehicle(vehicle, p.path_k_y, p.path_x_la,
                                               sideslip_feedforward=p.sideslip_feedforward),
             k_us=p.k_us)
-        self.stanley = Stanley(StanleyParams(p.stanley_k, p.stanley_k_soft, p.wheelbase,
-                                             p.max_steer))
-        self.path_law = PathController(path_params)
-        self.preview = PreviewController(PreviewParams(p.preview_k_ym, p.preview_x_la,
-                                                       p.max_steer))
-        self.switch = AutoSwitchController(self.path_law, self.preview,
-                                           SwitchParams(p.switch_t_return, p.switch_t_blend,
-                                                        p.max_steer))
-        self.path = self.tracker = self.front_tracker = None
-        self.odom = None            # (t, x, y, psi, u)
-        self.lead = None            # (t, x, y) in base_link
-        self.lane_false_at = None   # sim time of the last /lane_visible false
+        stanley = Stanley(StanleyParams(p.stanley_k, p.stanley_k_soft, p.wheelbase,
+                                        p.max_steer))
+        path_law = PathController(path_params)
+        preview = PreviewController(PreviewParams(p.preview_k_ym, p.preview_x_la,
+                                                  p.max_steer))
+        switch = AutoSwitchController(path_law, preview,
+                                      SwitchParams(p.switch_t_return, p.switch_t_blend,
+                                                   p.max_steer))
+        self.loop = LateralLoop(p.law, stanley, path_law, preview, switch, lr=p.lr,
+                                speed=p.speed, decel=p.decel, preview_x_la=p.preview_x_la,
+                                lead_timeout=p.lead_timeout, lane_timeout=p.lane_timeout,
+                                odom_timeout=p.odom_timeout, search_ahead=p.search_ahead,
+                                end_tolerance=p.end_tolerance)
         self.last_tick = None
-        self.finished = False
         self.waiting_logged = False
 
         self.ref_pub = self.create_publisher(
@@ -147,7 +134,7 @@ class VehicleLateralController(Node):
         # machine works on fresh odometry instead of a growing backlog (reliable, as published)
         latest = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(Odometry, ODOM, self._on_odom, latest)
-        self.create_subscription(PathMsg, PLAN, self._on_plan, plan_qos())
+        self.create_subscription(PathMsg, PLAN, self._on_plan, PLAN_QOS)
         self.create_subscription(PointStamped, LEAD_VEHICLE, self._on_lead, latest)
         self.create_subscription(Bool, LANE_VISIBLE, self._on_lane, 10)
         self.create_timer(1.0 / p.control_rate, self._tick)
@@ -155,11 +142,11 @@ class VehicleLateralController(Node):
         self.get_logger().info(f"law {p.law!r} at {p.control_rate} Hz, {p.speed} m/s")
 
     def _report(self):
-        if self.odom is None:
+        if self.loop.odom is None:
             return WARN, 'no /odom yet', {}
-        if self.path is None:
+        if self.loop.path is None:
             return WARN, 'no /plan yet', {}
-        return OK, 'finished the path' if self.finished else f'law {self.p.law}', {}
+        return OK, 'finished the path' if self.loop.finished else f'law {self.p.law}', {}
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_odom(self, msg):
@@ -170,26 +157,18 @@ class VehicleLateralController(Node):
             self.get_logger().warn(f'dropped /odom: non-finite pose/twist {values}',
                                    throttle_duration_sec=1.0)
             return
-        psi = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-        self.odom = (stamp_seconds(msg.header.stamp), pose.position.x, pose.position.y, psi,
-                     tw.linear.x)
+        self.loop.set_odometry(conversions.seconds(msg.header.stamp), pose.position.x,
+                               pose.position.y, conversions.yaw(q), tw.linear.x)
 
     def _on_plan(self, msg):
         try:
-            x, y, h = arrays_from_path_msg(msg)
-            path = path_from_poses(x, y, h)
+            path = path_from_poses(*conversions.path_arrays(msg))
         except InputError as exc:
             self.get_logger().error(f'rejected /plan ({len(msg.poses)} poses): {exc}; keeping '
                                     f'the last plan')
             return
-        self.path = path
-        self.tracker = PathTracker(path, self.p.search_ahead, self.p.end_tolerance)
-        self.front_tracker = PathTracker(path, self.p.search_ahead, self.p.end_tolerance)
-        self.tracker.reset(None)        # global search on the first update: start anywhere
-        self.front_tracker.reset(None)
-        self.switch.reset()
-        self.finished = False
-        self.get_logger().info(f'new /plan: {x.size} poses, {path.length:.2f} m')
+        self.loop.set_path(path)
+        self.get_logger().info(f'new /plan: {len(msg.poses)} poses, {path.length:.2f} m')
 
     def _on_lead(self, msg):
         x, y = msg.point.x, msg.point.y
@@ -201,11 +180,11 @@ class VehicleLateralController(Node):
             self.get_logger().warn(f"dropped /lead_vehicle: frame {msg.header.frame_id!r}; "
                                    f"expected 'base_link'", throttle_duration_sec=1.0)
             return
-        self.lead = (stamp_seconds(msg.header.stamp), x, y)
+        self.loop.set_lead(conversions.seconds(msg.header.stamp), x, y)
 
     def _on_lane(self, msg):
         if not msg.data:
-            self.lane_false_at = self.get_clock().now().nanoseconds * 1e-9
+            self.loop.lane_not_visible(self.get_clock().now().nanoseconds * 1e-9)
 
     # -- control ---------------------------------------------------------------------------
     def _tick(self):
@@ -214,59 +193,22 @@ class VehicleLateralController(Node):
         if dt <= 0:
             return  # the clock did not move (or went back: a restarted sim)
         self.last_tick = now
-        if self.odom is None or self.path is None:
+        tick = self.loop.update(now, dt)
+        if tick is None:
             if not self.waiting_logged:
                 self.get_logger().info('waiting for /odom and /plan')
                 self.waiting_logged = True
             return
-        p = self.p
-        t_odom, x, y, psi, u = self.odom
-        odom_age = now - t_odom
-        if odom_age > p.odom_timeout:
-            self.get_logger().warn(f'/odom is {odom_age:.2f} s old: commanding a stop',
+        if tick.odom_age is not None:
+            self.get_logger().warn(f'/odom is {tick.odom_age:.2f} s old: commanding a stop',
                                    throttle_duration_sec=1.0)
-            self._publish(0.0, 0.0)
-            return
-        c, s = math.cos(psi), math.sin(psi)
-        proj = self.tracker.update(x + p.lr * c, y + p.lr * s, psi)
-        fx, fy = self.stanley.front_axle(x, y, psi)
-        front = self.front_tracker.update(fx, fy, psi)
-        lead_ym = None
-        if self.lead is not None and now - self.lead[0] <= p.lead_timeout:
-            lead_ym = preview_offset_from_target(self.lead[2])
-        y_m = lead_ym
-
-        if p.law == 'stanley':
-            cmd = self.stanley.update(front.y_e, front.psi_e, u, dt)
-        elif p.law == 'path':
-            cmd = self.path_law.update(proj.y_e, proj.psi_e, proj.curvature, u, dt)
-        elif p.law == 'preview':
-            if y_m is None:
-                y_m = self._path_preview_offset(x + p.lr * c, y + p.lr * s, psi)
-            cmd = self.preview.update(y_m, dt)
-        else:
-            lane = self.lane_false_at is None or now - self.lane_false_at > p.lane_timeout
-            errors = (proj.y_e, proj.psi_e, proj.curvature) if lane else None
-            cmd = self.switch.update(dt, u, path_errors=errors, y_m=lead_ym)
-
-        if proj.at_end and not self.finished:
-            self.finished = True
-            self.get_logger().info(f'reached the end of /plan ({proj.distance_to_end:.3f} m to '
-                                   f'go, {proj.distance_past_end:.3f} m past): stopping')
-        v = 0.0 if self.finished else approach_speed(p.speed, p.decel, proj.distance_to_end)
-        mode = 'stopped' if self.finished else cmd.mode
-        self._publish(v, cmd.delta)
-        diag = (now, proj.y_e, proj.psi_e, cmd.delta, proj.curvature, proj.s,
-                proj.distance_to_end, v, u, MODE_CODES[mode], front.y_e,
-                math.nan if y_m is None else y_m, odom_age, float(cmd.saturated))
-        self.diag_pub.publish(Float64MultiArray(
-            layout=_LAYOUT, data=[float(d) for d in diag]))
-        self.mode_pub.publish(String(data=mode))
-
-    def _path_preview_offset(self, xc, yc, psi):
-        """y_m (m) of the path point preview_x_la ahead of the CoG's projection (10.18)."""
-        px, py, _, _ = self.tracker.point_ahead(self.p.preview_x_la)
-        return preview_offset_from_target(point_in_body((xc, yc, psi), (px, py))[1])
+        if tick.reached_end:
+            self.get_logger().info(tick.reached_end)
+        self._publish(tick.speed, tick.delta)
+        if tick.diagnostics is not None:
+            self.diag_pub.publish(Float64MultiArray(layout=_LAYOUT,
+                                                    data=list(tick.diagnostics)))
+            self.mode_pub.publish(String(data=tick.mode))
 
     def _publish(self, v, delta):
         msg = TwistStamped()

@@ -1,0 +1,154 @@
+"""The vehicle lateral controller's loop: inputs, law choice and the stop policy per tick
+(L10 10.2-10.5), without DDS (the ``vehicle_lateral_controller`` node converts and
+publishes).
+
+Per tick the vehicle is projected onto the plan twice -- its CoG (``lr`` ahead of the rear
+axle: the path and preview laws' y_e, 10.2.1) and its front axle (Stanley, 10.5), each with
+its own :class:`~robolab_ros.vehicle.lateral.PathTracker` -- and the law chosen by ``law``
+gives the steering angle:
+
+- ``stanley``: Stanley at the front axle;
+- ``path``: the path controller with curvature (and sideslip) feedforward;
+- ``preview``: delta = -k_ym y_m (10.17) on the lead vehicle while its position is fresh,
+  else on the plan point ``preview_x_la`` ahead of the CoG (10.18);
+- ``auto``: the path law while the lane is visible, the preview law on the lead vehicle
+  while it is not, switched bumplessly (:class:`~robolab_ros.vehicle.lateral.
+  AutoSwitchController`).
+
+Speed: ``speed`` until the end of the plan is within braking distance, then
+sqrt(2 decel d), and 0 once the end is reached (the vehicle stops there and stays). Odometry
+older than ``odom_timeout`` commands a stop.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+from robolab_ros.vehicle.lateral import PathTracker, preview_offset_from_target
+from robolab_ros.vehicle.planning import approach_speed, point_in_body
+
+LAWS = ('stanley', 'path', 'preview', 'auto')
+
+#: Fields of :attr:`LateralTick.diagnostics`, in order. t: sim time (s); y_e, psi_e: CoG
+#: lateral (m, left +) and heading (rad) error against the plan; delta: commanded steering
+#: (rad, left +); kappa: path curvature at the CoG's projection (1/m); s, distance_to_end:
+#: arc length of that projection and what is left (m); speed_cmd, u: commanded and measured
+#: speed (m/s); mode: MODE_CODES; y_e_front: front-axle lateral error (m); y_m: preview
+#: offset used (m, NaN when none); odom_age: now - odometry stamp (s); saturated: 1 when
+#: delta was clipped to max_steer.
+DIAGNOSTICS_LAYOUT = ('t', 'y_e', 'psi_e', 'delta', 'kappa', 's', 'distance_to_end',
+                      'speed_cmd', 'u', 'mode', 'y_e_front', 'y_m', 'odom_age', 'saturated')
+MODE_CODES = {'stanley': 0, 'path': 1, 'preview': 2, 'hold': 3, 'stopped': 4}
+
+
+@dataclass
+class LateralTick:
+    """One tick's outcome: the command, and what the node reports."""
+
+    speed: float                       # commanded speed, m/s
+    delta: float                       # commanded steering angle, rad
+    mode: str = 'hold'                 # a key of MODE_CODES
+    diagnostics: Optional[tuple] = None  # DIAGNOSTICS_LAYOUT values, None without a plan
+    reached_end: Optional[str] = None  # set on the tick the end is reached: what happened
+    odom_age: Optional[float] = None   # set when the odometry is stale (a stop)
+
+
+class LateralLoop:
+    """State and policy of the lateral controller (the module docstring).
+
+    ``stanley``, ``path_law``, ``preview`` and ``switch`` are the laws of
+    :mod:`robolab_ros.vehicle.lateral`, built from the node's parameters; the keyword
+    arguments are the node's parameters of the same names (m, s, m/s, m/s^2).
+    """
+
+    def __init__(self, law, stanley, path_law, preview, switch, *, lr, speed, decel,
+                 preview_x_la, lead_timeout, lane_timeout, odom_timeout, search_ahead,
+                 end_tolerance):
+        if law not in LAWS:
+            raise ValueError(f'law {law!r}; expected one of {LAWS}')
+        self.law = law
+        self.stanley, self.path_law, self.preview, self.switch = (stanley, path_law, preview,
+                                                                  switch)
+        self.lr, self.speed, self.decel = lr, speed, decel
+        self.preview_x_la = preview_x_la
+        self.lead_timeout, self.lane_timeout = lead_timeout, lane_timeout
+        self.odom_timeout = odom_timeout
+        self.search_ahead, self.end_tolerance = search_ahead, end_tolerance
+        self.path = self.tracker = self.front_tracker = None
+        self.odom = None            # (t, x, y, psi, u)
+        self.lead = None            # (t, x, y) in base_link
+        self.lane_false_at = None   # time of the last "lane not visible"
+        self.finished = False
+
+    # -- inputs ----------------------------------------------------------------------------
+    def set_path(self, path):
+        """A new plan (:class:`~robolab_ros.vehicle.lateral.Path`): both projections search
+        it globally on the next tick (the vehicle may start anywhere), the switch starts on
+        the path law, and a finished run starts again."""
+        self.path = path
+        self.tracker = PathTracker(path, self.search_ahead, self.end_tolerance)
+        self.front_tracker = PathTracker(path, self.search_ahead, self.end_tolerance)
+        self.tracker.reset(None)
+        self.front_tracker.reset(None)
+        self.switch.reset()
+        self.finished = False
+
+    def set_odometry(self, t, x, y, psi, u):
+        """Rear-axle pose (m, m, rad) and forward speed (m/s), stamped t s."""
+        self.odom = (t, x, y, psi, u)
+
+    def set_lead(self, t, x, y):
+        """The lead vehicle's position in base_link (m), stamped t s."""
+        self.lead = (t, x, y)
+
+    def lane_not_visible(self, t):
+        """The camera reported the lane hidden at time t s."""
+        self.lane_false_at = t
+
+    @property
+    def ready(self):
+        return self.odom is not None and self.path is not None
+
+    # -- the tick --------------------------------------------------------------------------
+    def update(self, now, dt):
+        """One control tick at time ``now`` s, ``dt`` s after the last; None until odometry
+        and a plan have come."""
+        if not self.ready:
+            return None
+        t_odom, x, y, psi, u = self.odom
+        odom_age = now - t_odom
+        if odom_age > self.odom_timeout:
+            return LateralTick(0.0, 0.0, odom_age=odom_age)
+        c, s = math.cos(psi), math.sin(psi)
+        xc, yc = x + self.lr * c, y + self.lr * s
+        proj = self.tracker.update(xc, yc, psi)
+        front = self.front_tracker.update(*self.stanley.front_axle(x, y, psi), psi)
+        lead_ym = None
+        if self.lead is not None and now - self.lead[0] <= self.lead_timeout:
+            lead_ym = preview_offset_from_target(self.lead[2])
+        y_m = lead_ym
+        if self.law == 'stanley':
+            cmd = self.stanley.update(front.y_e, front.psi_e, u, dt)
+        elif self.law == 'path':
+            cmd = self.path_law.update(proj.y_e, proj.psi_e, proj.curvature, u, dt)
+        elif self.law == 'preview':
+            if y_m is None:
+                px, py, _, _ = self.tracker.point_ahead(self.preview_x_la)
+                y_m = preview_offset_from_target(point_in_body((xc, yc, psi), (px, py))[1])
+            cmd = self.preview.update(y_m, dt)
+        else:
+            lane = self.lane_false_at is None or now - self.lane_false_at > self.lane_timeout
+            errors = (proj.y_e, proj.psi_e, proj.curvature) if lane else None
+            cmd = self.switch.update(dt, u, path_errors=errors, y_m=lead_ym)
+        reached = None
+        if proj.at_end and not self.finished:
+            self.finished = True
+            reached = (f'reached the end of /plan ({proj.distance_to_end:.3f} m to go, '
+                       f'{proj.distance_past_end:.3f} m past): stopping')
+        v = 0.0 if self.finished else approach_speed(self.speed, self.decel,
+                                                      proj.distance_to_end)
+        mode = 'stopped' if self.finished else cmd.mode
+        diag = (now, proj.y_e, proj.psi_e, cmd.delta, proj.curvature, proj.s,
+                proj.distance_to_end, v, u, MODE_CODES[mode], front.y_e,
+                math.nan if y_m is None else y_m, odom_age, float(cmd.saturated))
+        return LateralTick(v, cmd.delta, mode, tuple(float(d) for d in diag), reached)
