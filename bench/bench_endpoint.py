@@ -29,11 +29,12 @@ import types
 import numpy as np
 
 from bench.common import Table, time_us
+from robolab_ros.robots import IIWA_READY
 
 BASELINE = '10ecd2fba075441f3e53faad6fe2103c6c56c015'   # before issue 11's compute work
 ENDPOINT_TARGET_US = 100.0
 JOINT_TARGET_US = 50.0
-READY = [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]
+READY = list(IIWA_READY)
 Q = np.array([0.3, 0.7, -0.4, -1.2, 0.5, 0.9, -0.3])
 QD = np.linspace(-0.3, 0.3, 7)
 DT = 0.002

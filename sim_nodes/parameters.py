@@ -3,7 +3,7 @@
 banner and takes time)."""
 
 from robolab_ros.nodes.params import Param, finite_list, non_negative, one_of, positive, priority
-from robolab_ros.robots import IIWA_JOINTS
+from robolab_ros.robots import IIWA_JOINTS, IIWA_READY
 
 
 def _names(v):
@@ -17,7 +17,7 @@ def _fraction(v):
 MANIPULATOR_PLANT = {
     'robot_description': Param('iiwa', "URDF to load: 'iiwa', 'planar_2dof' or a file path"),
     'joints': Param(list(IIWA_JOINTS), 'joint names; order of /joint_states and commands'),
-    'initial_positions': Param([0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0],
+    'initial_positions': Param(list(IIWA_READY),
                                'start configuration, rad (a bent ready pose)', finite_list()),
     'time_step': Param(0.001, 'physics step, s of sim time', positive),
     'publish_rate': Param(500.0, '/joint_states rate, Hz of sim time', positive),

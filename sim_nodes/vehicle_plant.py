@@ -47,15 +47,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
+from robolab_ros import rotations
 from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import ParameterError, declare_all
 from robolab_ros.nodes.runtime import run_node, running
 from sim_nodes.common import Bound, spin_plant
+from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, NodeDiagnostics
-from robolab_ros.ros.qos import CLOCK_QOS
+from robolab_ros.ros.qos import CLOCK_QOS, PLAN_QOS
 from robolab_ros.ros.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD_VEHICLE,
                                     ODOM, PLAN, VEHICLE_JOINT_STATES)
-from robolab_ros.nodes.vehicle_planner import arrays_from_path_msg, plan_qos
 from robolab_ros.robots import pybullet_data_path, resolve_urdf
 from robolab_ros.vehicle.bicycle import ackermann_wheel_angles, steer_from_yaw_rate
 from robolab_ros.vehicle.lateral import PathTracker
@@ -77,8 +78,8 @@ def vehicle_urdf(name_or_path):
 
 
 def yaw_of(qx, qy, qz, qw):
-    """Yaw (rad) of a quaternion (x, y, z, w)."""
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    """Yaw (rad) of a pybullet quaternion (x, y, z, w)."""
+    return rotations.yaw_from_quat((qw, qx, qy, qz))
 
 
 class WheeledPlant(Node):
@@ -273,7 +274,7 @@ class VehiclePlant(WheeledPlant):
         self.create_subscription(
             TwistStamped, BICYCLE_REFERENCE, self._on_reference,
             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.create_subscription(PathMsg, PLAN, self._on_plan, plan_qos())
+        self.create_subscription(PathMsg, PLAN, self._on_plan, PLAN_QOS)
         self.get_logger().info(
             f'racecar: wheelbase {self.wheelbase:.4f} m, track {self.track:.4f} m, step '
             f'{self.p.time_step} s, /odom every {self.publish_every} steps, rtf '
@@ -303,7 +304,7 @@ class VehiclePlant(WheeledPlant):
 
     def _on_plan(self, msg):
         try:
-            x, y, h = arrays_from_path_msg(msg)
+            x, y, h = conversions.path_arrays(msg)
             self.plan = path_from_poses(x, y, h)
         except InputError as exc:
             self.get_logger().warn(f'ignored /plan for the lead vehicle: {exc}')

@@ -120,3 +120,13 @@ def test_endpoint_trajectory_round_trip_and_errors():
     np.testing.assert_allclose(poses, Ts, atol=1e-12)
     np.testing.assert_allclose(twists, tw)
     np.testing.assert_allclose(accels, -tw)
+
+
+def test_planar_path_round_trip():
+    x, y = np.array([0.0, 1.0, 2.5]), np.array([0.0, -0.5, 0.25])
+    h = np.array([0.0, -0.4, 3.0])
+    msg = cv.path_msg(x, y, h, 'odom', cv.time_msg(2.0))
+    assert msg.header.frame_id == 'odom' and len(msg.poses) == 3
+    assert msg.poses[1].header.frame_id == 'odom'
+    for got, want in zip(cv.path_arrays(msg), (x, y, h)):
+        np.testing.assert_allclose(got, want, atol=1e-12)

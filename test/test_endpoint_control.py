@@ -20,22 +20,16 @@ from robolab_ros.errors import DimensionError, InputError
 from robolab_ros.trajectories.endpoint import (CartesianReference, EndpointTrajectory,
                                               TimedTrajectory)
 from robolab_ros.manipulator.inverses import DLSParams, adaptive_damping, dls_inverse
-from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.manipulator.task_dynamics import (cartesian_impedance_force,
                                                    dynamic_null_space_projector,
                                                    dynamic_task_priority_torque)
 from robolab_ros.manipulator.task_priority import null_space_projector
-from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, iiwa_urdf_path
+from robolab_ros.robots import IIWA_READY
 from robolab_ros.trajectories.cartesian import CartesianLine
 
 RNG = np.random.default_rng(7)
-READY = np.array([0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0])
+READY = np.array(IIWA_READY)
 Q_TEST = np.array([0.3, 0.7, -0.4, -1.2, 0.5, 0.9, -0.3])
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME, joint_names=IIWA_JOINTS)
 
 
 def params(**kw):

@@ -16,11 +16,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from probe import Launched, Probe
-from robolab_ros.robots import IIWA_JOINTS
+from robolab_ros.robots import IIWA_JOINTS, IIWA_READY
 from support import reserve_domain_id, ros_env, start, stop, wait_for
 
 GOAL = [0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5]
-START = [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]   # config/manipulator.yaml initial_positions
+START = list(IIWA_READY)   # config/manipulator.yaml initial_positions
 
 
 def stamp(msg):

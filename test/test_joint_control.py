@@ -14,17 +14,11 @@ from robolab_ros.control.joint_control import (JointControlParams, JointTracking
                                                second_order_gains)
 from robolab_ros.control.lti import step_metrics
 from robolab_ros.errors import DimensionError, InputError
-from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
+from robolab_ros.robots import IIWA_READY
 from robolab_ros.trajectories.profiles import QuinticProfile
 
-READY = np.array([0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0])
+READY = np.array(IIWA_READY)
 DT = 0.002
-
-
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
 
 
 def params(interface, law='computed_torque', n=7, **kw):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from robolab_ros import rotations
+from robolab_ros.robots import IIWA_JOINTS, IIWA_READY
 from robolab_ros.trajectories.execution import (RawTrajectory, TrajectoryExecutor,
                                                 validate_trajectory)
 from robolab_ros.trajectories.generation import (PROFILES, GeneratorLimits,
@@ -17,7 +18,7 @@ from robolab_ros.trajectories.planning import (PlanRejected, check_joint_goal, c
                                                check_pose, joint_path_waypoints,
                                                plan_cartesian, retreat_via_candidates)
 
-READY = np.array([0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0])
+READY = np.array(IIWA_READY)
 GOAL = np.array([0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5])
 GOAL2 = np.array([-0.4, 0.5, 0.3, -1.5, 0.0, 0.5, -0.5])
 V, A, JK = 1.0, 2.0, 10.0
@@ -257,3 +258,23 @@ def test_bad_paths_and_limits_are_rejected(iiwa):
         GeneratorLimits(np.ones(7), np.zeros(7), np.ones(7))
     with pytest.raises(ValueError, match='profile'):
         TrajectoryGenerator(iiwa, limits(), 'bang-bang')
+
+
+def test_joint_goal_trajectory_is_the_cubic_within_the_limits(iiwa):
+    """A direct joint goal: one checked point, timed by the cubic rest-to-rest move whose
+    peak speed 1.5 d/T and acceleration 6 d/T^2 meet the limits (closed form)."""
+    from robolab_ros.trajectories.planning import joint_goal_trajectory
+    names = ['lbr_iiwa_joint_2', 'lbr_iiwa_joint_4']
+    raw, goal, T = joint_goal_trajectory(names, [0.9, -1.0], IIWA_JOINTS, READY,
+                                         np.full(7, 1.0), np.full(7, 2.0), iiwa.lower,
+                                         iiwa.upper)
+    d = np.array([0.3, 0.3])
+    assert T == pytest.approx(max(np.max(1.5 * d / 1.0), np.max(np.sqrt(6 * d / 2.0))))
+    np.testing.assert_allclose(goal, [0.0, 0.9, 0.0, -1.0, 0.0, 0.8, 0.0])
+    assert raw.points == [(T, goal.tolist(), [0.0] * 7, [])] and raw.start_time == 0.0
+    with pytest.raises(PlanRejected, match=r"names \['elbow'\] are not joints"):
+        joint_goal_trajectory(['elbow'], [0.1], IIWA_JOINTS, READY, np.ones(7), np.ones(7),
+                              iiwa.lower, iiwa.upper)
+    with pytest.raises(PlanRejected, match='outside its limits'):
+        joint_goal_trajectory(['lbr_iiwa_joint_1'], [4.0], IIWA_JOINTS, READY, np.ones(7),
+                              np.ones(7), iiwa.lower, iiwa.upper)

@@ -50,7 +50,7 @@ from robolab_ros.control.endpoint_loop import EndpointLoop
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.inverses import DLSParams
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.nodes.joint_states import JointStateReader
+from robolab_ros.ros.joint_states import JointStateReader
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive, priority)
 from robolab_ros.nodes.runtime import run_node

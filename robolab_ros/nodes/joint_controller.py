@@ -33,17 +33,19 @@ from trajectory_msgs.msg import JointTrajectory
 from robolab_ros.control.joint_control import (EFFORT_LAWS, INTERFACES, JointControlParams,
                                                JointTrackingController,
                                                predicted_step_metrics)
+from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive, priority)
-from robolab_ros.nodes.joint_states import JointStateReader, stamp_seconds
+from robolab_ros.ros.conversions import seconds
+from robolab_ros.ros.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
 from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
 from robolab_ros.ros.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY
 from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
 from robolab_ros.trajectories.execution import (RawTrajectory, Tolerances, TrajectoryExecutor,
                                                 TrajectoryRejected, validate_trajectory)
-from robolab_ros.trajectories.profiles import CubicProfile
+from robolab_ros.trajectories.planning import joint_goal_trajectory
 
 # 'pd_gravity' defaults: omega_n = 10 rad/s, zeta = 1 scaled by M_jj at the ready pose
 # (joint_control.diagonal_pd_gains), N m/rad and N m s/rad
@@ -121,9 +123,9 @@ _PER_JOINT = ('kp', 'ki', 'kd', 'velocity_kp', 'velocity_ki', 'velocity_kd',
 
 def raw_trajectory(msg):
     """trajectory_msgs/JointTrajectory -> :class:`RawTrajectory` (plain data)."""
-    points = [(stamp_seconds(p.time_from_start), list(p.positions), list(p.velocities),
+    points = [(seconds(p.time_from_start), list(p.positions), list(p.velocities),
                list(p.accelerations), list(p.effort)) for p in msg.points]
-    return RawTrajectory(tuple(msg.joint_names), stamp_seconds(msg.header.stamp), points)
+    return RawTrajectory(tuple(msg.joint_names), seconds(msg.header.stamp), points)
 
 
 class JointController(Node):
@@ -238,28 +240,14 @@ class JointController(Node):
             self.get_logger().error('rejected /goal_joints: no /joint_states received yet',
                                     throttle_duration_sec=1.0)
             return
-        names, pos = list(msg.name), np.asarray(msg.position, dtype=float)
         hold = self._hold_reference()
-        goal = hold.copy()
         try:
-            if len(names) != len(pos) or not names:
-                raise TrajectoryRejected(f'names {names} with {len(pos)} positions; expected '
-                                         f'names from {self.joints}, one position each')
-            unknown = [x for x in names if x not in self.joints]
-            if unknown:
-                raise TrajectoryRejected(f'unknown joints {unknown}; expected names from '
-                                         f'{self.joints}')
-            if not np.all(np.isfinite(pos)):
-                raise TrajectoryRejected(f'non-finite positions {pos.tolist()}')
-            for name, v in zip(names, pos):
-                goal[self.joints.index(name)] = v
-            T = CubicProfile.from_limits(hold, goal, self.p.max_velocity,
-                                         self.p.max_acceleration).duration
-            raw = RawTrajectory(tuple(self.joints), 0.0, [(T, goal.tolist(), [0.0] * len(goal),
-                                                           [])])
+            raw, goal, T = joint_goal_trajectory(msg.name, msg.position, self.joints, hold,
+                                                 self.p.max_velocity, self.p.max_acceleration,
+                                                 self.model.lower, self.model.upper)
             traj = validate_trajectory(raw, joints=self.joints, now=self.last_stamp, hold=hold,
                                        lower=self.model.lower, upper=self.model.upper)
-        except TrajectoryRejected as exc:
+        except InputError as exc:       # PlanRejected, TrajectoryRejected
             self.get_logger().error(f'rejected /goal_joints: {exc}', throttle_duration_sec=1.0)
             return
         self.traj_exec.set_trajectory(traj)

@@ -22,25 +22,25 @@ generator has subscribed waits (the latest one) and goes out then.
 import sys
 
 import numpy as np
-from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from robolab_ros import rotations
+from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.nodes.params import Param, declare_all, finite_list, non_negative, positive
-from robolab_ros.nodes.joint_states import JointStateReader
+from robolab_ros.ros.joint_states import JointStateReader
 from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.latest import LatestMessage
 from robolab_ros.ros.qos import LATCHED
 from robolab_ros.ros.topics import (GOAL_JOINTS, GOAL_POSE, JOINT_STATES,
                                     PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
-from robolab_ros.trajectories.planning import (PlanRejected, check_joint_goal, check_pose,
-                                               plan_cartesian)
+from robolab_ros.trajectories.planning import PlanRejected, check_joint_goal, plan_cartesian
 
 RETRY_PERIOD_S = 0.05    # wall s between retries of a goal that waits
 STATE_WAIT_S = 0.5       # wall s a goal waits for a fresh /joint_states after subscribing
@@ -168,24 +168,17 @@ class ManipulatorPlanner(Node):
             if frame not in ('', self.p.base_frame):
                 raise PlanRejected(f"header.frame_id is {frame!r}; goals are in "
                                    f"'{self.p.base_frame}'")
-            pp, o = msg.pose.position, msg.pose.orientation
-            T_goal = check_pose([pp.x, pp.y, pp.z], [o.w, o.x, o.y, o.z])
+            T_goal = conversions.pose_matrix(msg.pose, 'pose')
             plan = plan_cartesian(self.model, self.q, T_goal, step=self.p.path_step,
                                   angle_step=self.p.path_angle_step, max_jump=self.p.max_jump,
                                   ik_tol=self.p.ik_tol, goal_seeds=self.p.goal_seeds)
-        except PlanRejected as exc:
+        except InputError as exc:      # PlanRejected included
             self.get_logger().error(f'rejected /goal_pose: {exc}')
             return self._done()
         out = PoseArray()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = self.p.base_frame
-        for T in plan.poses:
-            pose = Pose()
-            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in T[:3, 3])
-            x, y, z, w = rotations.quat_to_xyzw(rotations.quat_from_matrix(T[:3, :3]))
-            pose.orientation.x, pose.orientation.y = float(x), float(y)
-            pose.orientation.z, pose.orientation.w = float(z), float(w)
-            out.poses.append(pose)
+        out.poses = [conversions.pose_msg(T) for T in plan.poses]
         self.get_logger().info(f'pose goal: {plan.message}')
         self._send(self.cart_pub, out)
         self._done()

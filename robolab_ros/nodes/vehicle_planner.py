@@ -21,16 +21,16 @@ import math
 import sys
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from robolab_ros.errors import InputError
 from robolab_ros.nodes.params import (Param, declare_all, finite_list, non_negative, one_of,
                                       positive)
 from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import NodeDiagnostics
+from robolab_ros.ros.qos import PLAN_QOS
 from robolab_ros.ros.topics import PLAN, ROUTE
 from robolab_ros.vehicle.planning import (SCENARIOS, max_curvature_for, scenario_path,
                                           spline_path, validate_route)
@@ -59,47 +59,13 @@ PARAMETERS = {
 }
 
 
-def plan_qos():
-    """/route and /plan: reliable, depth 1, transient local (INTERFACES.md)."""
-    return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def _yaw(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def arrays_from_path_msg(msg):
-    """(x, y, heading) arrays (m, m, rad) of a nav_msgs/Path's poses."""
-    n = len(msg.poses)
-    x, y, h = np.empty(n), np.empty(n), np.empty(n)
-    for i, ps in enumerate(msg.poses):
-        x[i], y[i] = ps.pose.position.x, ps.pose.position.y
-        h[i] = _yaw(ps.pose.orientation)
-    return x, y, h
-
-
-def path_msg(path, frame_id, stamp):
-    """A nav_msgs/Path of a :class:`~robolab_ros.vehicle.lateral.Path`: orientations = heading."""
-    msg = PathMsg()
-    msg.header.frame_id = frame_id
-    msg.header.stamp = stamp
-    for x, y, h in zip(path.x, path.y, path.heading):
-        ps = PoseStamped()
-        ps.header = msg.header
-        ps.pose.position.x, ps.pose.position.y = float(x), float(y)
-        ps.pose.orientation.z, ps.pose.orientation.w = math.sin(h / 2.0), math.cos(h / 2.0)
-        msg.poses.append(ps)
-    return msg
-
-
 class VehiclePlanner(Node):
     def __init__(self):
         super().__init__('vehicle_planner')
         self.p = declare_all(self, PARAMETERS)
         self.kappa_max = max_curvature_for(self.p.wheelbase, self.p.max_steer)
-        self.pub = self.create_publisher(PathMsg, PLAN, plan_qos())
-        self.create_subscription(PathMsg, ROUTE, self._on_route, plan_qos())
+        self.pub = self.create_publisher(PathMsg, PLAN, PLAN_QOS)
+        self.create_subscription(PathMsg, ROUTE, self._on_route, PLAN_QOS)
         self.diag = NodeDiagnostics(self)
         if self.p.scenario != 'none':
             self._publish(self._preset(), f'scenario {self.p.scenario!r}')
@@ -114,7 +80,7 @@ class VehiclePlanner(Node):
         return scenario_path(name, spacing=p.spacing, start_pose=p.start_pose, **kw)
 
     def _on_route(self, msg):
-        x, y, _ = arrays_from_path_msg(msg)
+        x, y, _ = conversions.path_arrays(msg)
         frames = [ps.header.frame_id for ps in msg.poses]
         try:
             validate_route(x, y, msg.header.frame_id, self.p.frame_id, self.p.min_separation,
@@ -123,8 +89,11 @@ class VehiclePlanner(Node):
             if self.p.use_route_headings:
                 for k, i in enumerate((0, -1)):
                     q = msg.poses[i].pose.orientation
-                    if abs(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0) < 1e-3:
-                        ends[k] = _yaw(q)
+                    try:       # a unit quaternion gives the heading, anything else none
+                        conversions.unit_quaternion(conversions.quat_wxyz(q))
+                        ends[k] = conversions.yaw(q)
+                    except InputError:
+                        pass
             path = spline_path(x, y, self.p.spacing, start_heading=ends[0],
                                end_heading=ends[1])
         except InputError as exc:
@@ -138,7 +107,8 @@ class VehiclePlanner(Node):
         if k > self.kappa_max:
             self.get_logger().warn(f'plan from {what} has curvature {k:.3f} 1/m, tighter than '
                                    f'the vehicle can steer ({self.kappa_max:.3f} 1/m)')
-        self.pub.publish(path_msg(path, self.p.frame_id, self.get_clock().now().to_msg()))
+        self.pub.publish(conversions.path_msg(path.x, path.y, path.heading, self.p.frame_id,
+                                              self.get_clock().now().to_msg()))
         self.get_logger().info(f'published /plan from {what}: {path.s.size} poses, '
                                f'{path.length:.2f} m, max |kappa| {k:.3f} 1/m')
 

@@ -17,7 +17,8 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, Transform, Twist
+from geometry_msgs.msg import Pose, PoseStamped, Transform, Twist
+from nav_msgs.msg import Path
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from robolab_ros import rotations
@@ -162,6 +163,33 @@ def yaw(q):
 def fill_yaw(q, heading):
     """Write the rotation by ``heading`` rad about z into a geometry_msgs/Quaternion."""
     return fill_quaternion(q, rotations.quat_from_yaw(heading))
+
+
+# -- planar paths ---------------------------------------------------------------------------
+
+
+def path_arrays(msg):
+    """(x, y, heading) arrays (m, m, rad) of a nav_msgs/Path's poses (heading = yaw)."""
+    n = len(msg.poses)
+    x, y, h = np.empty(n), np.empty(n), np.empty(n)
+    for i, ps in enumerate(msg.poses):
+        x[i], y[i] = ps.pose.position.x, ps.pose.position.y
+        h[i] = yaw(ps.pose.orientation)
+    return x, y, h
+
+
+def path_msg(x, y, heading, frame_id, stamp):
+    """A nav_msgs/Path of planar points, orientations = heading (the inverse of
+    :func:`path_arrays`)."""
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    for xi, yi, hi in zip(x, y, heading):
+        ps = PoseStamped(header=msg.header)
+        ps.pose.position.x, ps.pose.position.y = float(xi), float(yi)
+        ps.pose.orientation.z, ps.pose.orientation.w = math.sin(hi / 2.0), math.cos(hi / 2.0)
+        msg.poses.append(ps)
+    return msg
 
 
 # -- endpoint trajectories --------------------------------------------------------------------

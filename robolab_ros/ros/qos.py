@@ -13,5 +13,8 @@ CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+# /route and /plan: reliable, depth 1, transient local (INTERFACES.md "Vehicle")
+PLAN_QOS = LATCHED
+
 # /diagnostics: reliable, depth 10, as diagnostic_updater publishes it
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

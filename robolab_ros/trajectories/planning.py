@@ -30,7 +30,8 @@ from robolab_ros import rotations
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.ik import solve_ik
 from robolab_ros.trajectories.cartesian import CartesianLine, ik_along_path
-from robolab_ros.trajectories.profiles import PiecewisePolynomial
+from robolab_ros.trajectories.execution import RawTrajectory
+from robolab_ros.trajectories.profiles import CubicProfile, PiecewisePolynomial
 
 
 class PlanRejected(InputError):
@@ -83,6 +84,28 @@ def check_joint_goal(names, positions, joints, lower, upper):
             raise PlanRejected(f'joint goal {name} = {v:.4f} rad is outside its limits '
                                f'[{lo[k]:.4f}, {hi[k]:.4f}] rad')
     return names, pos
+
+
+def joint_goal_trajectory(names, positions, joints, hold, max_velocity, max_acceleration,
+                          lower, upper):
+    """A direct joint goal (``/goal_joints`` at the joint controller) as a one-point
+    trajectory from ``hold``: the goal checked by :func:`check_joint_goal` (joints not named
+    keep ``hold``), the move timed as the synchronised cubic (8.5) that respects
+    ``max_velocity`` and ``max_acceleration`` (rad/s, rad/s^2 per joint).
+
+    Returns
+    -------
+    (RawTrajectory, ndarray, float)
+        The trajectory (starting on receipt), the full goal (rad) and the duration (s).
+    """
+    names, pos = check_joint_goal(names, positions, joints, lower, upper)
+    joints = list(joints)
+    goal = np.array(hold, dtype=float)
+    for name, v in zip(names, pos):
+        goal[joints.index(name)] = v
+    T = CubicProfile.from_limits(hold, goal, max_velocity, max_acceleration).duration
+    raw = RawTrajectory(tuple(joints), 0.0, [(T, goal.tolist(), [0.0] * goal.size, [])])
+    return raw, goal, T
 
 
 def check_pose(position, quaternion_wxyz, quat_tol=rotations.QUAT_UNIT_TOL):

@@ -9,10 +9,7 @@ state (they all skip it and keep their last valid one).
 
 import numpy as np
 
-
-def stamp_seconds(stamp):
-    """builtin_interfaces/Time -> float seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
+from robolab_ros.ros.conversions import seconds
 
 
 class JointStateReader:
@@ -50,4 +47,4 @@ class JointStateReader:
                              + (f', velocity {qd.tolist()}' if velocity else ''),
                              throttle_duration_sec=1.0)
             return None
-        return stamp_seconds(msg.header.stamp), q, qd
+        return seconds(msg.header.stamp), q, qd
