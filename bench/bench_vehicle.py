@@ -2,7 +2,7 @@
 
 Each row is one call of the law's ``update`` (the work a ``vehicle_lateral_controller`` tick
 does after parsing the messages), and the projection onto a dense path with
-:class:`~robolab_ros.vehicle.lateral.PathTracker`, alone and followed by the law.
+:class:`~robolab_ros.vehicle.path.PathTracker`, alone and followed by the law.
 """
 
 import math
@@ -12,9 +12,9 @@ import numpy as np
 from bench.common import Table, time_us
 from robolab_ros.vehicle.bicycle import RACECAR
 from robolab_ros.vehicle.lateral import (
-    AutoSwitchController, LateralLQR, LateralLQRParams, Path, PathController,
-    PathControllerParams, PathTracker, PreviewController, PreviewParams, Stanley, StanleyParams,
-    SwitchParams, preview_offset)
+    AutoSwitchController, LateralLQR, LateralLQRParams, PathController, PathControllerParams,
+    PreviewController, PreviewParams, Stanley, StanleyParams, SwitchParams, preview_offset)
+from robolab_ros.vehicle.path import Path, PathTracker
 
 REPEAT = 3000
 

@@ -4,6 +4,8 @@ Every message names the argument, what was expected and what came, with units
 (python-control's ``ControlDimension(ValueError)`` is the model).
 """
 
+import math
+
 
 class InputError(ValueError):
     """A value passed into the core is invalid (names the field and the value)."""
@@ -29,6 +31,17 @@ def check_finite(name, value):
     if not np.all(np.isfinite(arr)):
         raise InputError(f'{name} must be finite; got {arr.tolist()}')
     return arr
+
+
+def check_finite_scalars(**values):
+    """Raise :class:`InputError` naming the first keyword whose value is NaN or inf.
+
+    For scalars on a per-tick path (``math.isfinite``, no array), e.g.
+    ``check_finite_scalars(x=x, y=y, psi=psi)``.
+    """
+    for k, v in values.items():
+        if not math.isfinite(v):
+            raise InputError(f'{k} must be finite; got {v}')
 
 
 def check_shape(name, value, shape):

@@ -59,7 +59,7 @@ from robolab_ros.ros.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD
                                     ODOM, PLAN, VEHICLE_JOINT_STATES)
 from robolab_ros.robots import pybullet_data_path, resolve_urdf
 from robolab_ros.vehicle.bicycle import ackermann_wheel_angles, steer_from_yaw_rate
-from robolab_ros.vehicle.lateral import PathTracker
+from robolab_ros.vehicle.path import PathTracker
 from robolab_ros.vehicle.planning import path_from_poses, point_in_body
 from sim_nodes.parameters import VEHICLE_PLANT
 

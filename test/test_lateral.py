@@ -19,10 +19,11 @@ from robolab_ros.vehicle.bicycle import (
     PASSENGER_CAR, RACECAR, KinematicBicycle, error_model_lpv, steady_state_sideslip,
     steady_state_steer, vehicle_road_model)
 from robolab_ros.vehicle.lateral import (
-    AutoSwitchController, LateralLQR, LateralLQRParams, Path, PathController,
-    PathControllerParams, PathTracker, PreviewController, PreviewParams, Stanley, StanleyParams,
-    SwitchParams, curvature_feedforward, error_rates, path_steer, preview_offset,
-    preview_offset_from_target, preview_steer, stanley_steer, wrap_angle)
+    AutoSwitchController, LateralLQR, LateralLQRParams, PathController, PathControllerParams,
+    PreviewController, PreviewParams, Stanley, StanleyParams, SwitchParams,
+    curvature_feedforward, error_rates, path_steer, preview_offset, preview_offset_from_target,
+    preview_steer, stanley_steer)
+from robolab_ros.vehicle.path import Path, PathTracker, wrap_angle
 
 DT = 0.01
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robolab_ros.errors import InputError
-from robolab_ros.vehicle.lateral import Path, PathTracker
+from robolab_ros.vehicle.path import Path, PathTracker
 from robolab_ros.vehicle.planning import (ISO3888_OFFSET, ISO3888_SECTIONS, RouteError,
                                           approach_speed, circle_path, double_lane_change,
                                           iso3888_lanes, max_curvature_for, path_from_poses,

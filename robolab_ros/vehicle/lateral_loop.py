@@ -4,7 +4,7 @@ publishes).
 
 Per tick the vehicle is projected onto the plan twice -- its CoG (``lr`` ahead of the rear
 axle: the path and preview laws' y_e, 10.2.1) and its front axle (Stanley, 10.5), each with
-its own :class:`~robolab_ros.vehicle.lateral.PathTracker` -- and the law chosen by ``law``
+its own :class:`~robolab_ros.vehicle.path.PathTracker` -- and the law chosen by ``law``
 gives the steering angle:
 
 - ``stanley``: Stanley at the front axle;
@@ -24,7 +24,8 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-from robolab_ros.vehicle.lateral import PathTracker, preview_offset_from_target
+from robolab_ros.vehicle.lateral import preview_offset_from_target
+from robolab_ros.vehicle.path import PathTracker
 from robolab_ros.vehicle.planning import approach_speed, point_in_body
 
 LAWS = ('stanley', 'path', 'preview', 'auto')
@@ -82,7 +83,7 @@ class LateralLoop:
 
     # -- inputs ----------------------------------------------------------------------------
     def set_path(self, path):
-        """A new plan (:class:`~robolab_ros.vehicle.lateral.Path`): both projections search
+        """A new plan (:class:`~robolab_ros.vehicle.path.Path`): both projections search
         it globally on the next tick (the vehicle may start anywhere), the switch starts on
         the path law, and a finished run starts again."""
         self.path = path

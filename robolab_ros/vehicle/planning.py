@@ -12,7 +12,7 @@ controllers of :mod:`robolab_ros.vehicle.lateral` (L10 10.2, 10.4).
   kappa = (x' y'' - y' x'') / (x'^2 + y'^2)^1.5 from the spline's exact derivatives.
 - Presets (:func:`scenario_path`): straight, circle, the double lane change of ISO 3888-1
   scaled to the vehicle (:func:`double_lane_change`), slalom.
-- :func:`path_from_poses` rebuilds a :class:`~robolab_ros.vehicle.lateral.Path` from what a
+- :func:`path_from_poses` rebuilds a :class:`~robolab_ros.vehicle.path.Path` from what a
   nav_msgs/Path carries (points and headings): kappa = d psi / d s.
 
 All lengths in m, angles in rad, curvature in 1/m (left turn positive), frame ``odom``.
@@ -36,7 +36,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from robolab_ros.errors import InputError
-from robolab_ros.vehicle.lateral import Path
+from robolab_ros.vehicle.path import Path
 
 ODOM = 'odom'
 
