@@ -81,7 +81,7 @@ joint_controller:
     step_overshoot_max: 5.0     # %
     step_settling_time_max: 1.0 # s, 2 % band
 
-# endpoint position / force control, laws (3.4)-(3.7) (README "Endpoint controller");
+# endpoint position / force control, laws §3.4-§3.7 (README "Endpoint controller");
 # commands the plant only in the endpoint modes (mode: above)
 endpoint_controller:
   ros__parameters:
@@ -90,11 +90,11 @@ endpoint_controller:
     base_frame: lbr_iiwa_link_0
     tip_frame: lbr_iiwa_link_7
     tool_offset: [0.0, 0.0, 0.0]       # m in tip_frame; the plant's tool_offset must match
-    kp: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]                 # 1/s, (3.4)
-    stiffness: [1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0]       # N/m, N m/rad, (3.5)
+    kp: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]                 # 1/s, (3.8)
+    stiffness: [1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0]       # N/m, N m/rad, (3.10)
     damping: [60.0, 60.0, 60.0, 0.1, 0.1, 0.1]               # N s/m, N m s/rad
-    force_gain: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]               # (3.6), dimensionless
-    force_admittance: [0.002, 0.002, 0.002, 0.02, 0.02, 0.02]  # (3.7), m/(N s)
+    force_gain: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]               # (3.13), dimensionless
+    force_admittance: [0.002, 0.002, 0.002, 0.02, 0.02, 0.02]  # (3.16), m/(N s)
     force_damping: [60.0, 60.0, 60.0, 0.1, 0.1, 0.1]
     force_axes: [false, false, true, false, false, false]   # base-frame axes x y z rx ry rz
     dynamics: full                     # none | gravity | full (torque laws)

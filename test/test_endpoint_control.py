@@ -1,4 +1,4 @@
-"""Endpoint control laws (3.4)-(3.7), (4.15), (5.1), (6.6)-(6.13): the pure core.
+"""Endpoint control laws §3.4-§3.7, (4.15), (5.1), (6.6)-(6.13): the pure core.
 
 References: the existing core (DLS inverse and projectors of inverses/task_priority,
 impedance and dynamic task priority of task_dynamics), pinocchio (forward dynamics ABA, SE3
@@ -11,7 +11,8 @@ import pytest
 
 from robolab_ros import rotations
 from robolab_ros.control import endpoint_control as ec
-from robolab_ros.control.endpoint_control import (EndpointControlParams,
+from robolab_ros.control.endpoint_control import (DIRECT_FORCE, FORCE_ADMITTANCE, IMPEDANCE,
+                                                  RESOLVED_RATE, EndpointControlParams,
                                                   EndpointController, dls_with_null_space,
                                                   dynamic_null_space_torque, limit_twist,
                                                   pose_error, scale_to_joint_limits,
@@ -256,7 +257,7 @@ def test_3_7_admittance_regulates_the_force_against_a_spring_wall(iiwa):
 
 
 def test_singular_reference_beyond_reach_bounded_and_settling(iiwa):
-    """Kinematic closed loop of (3.4) to a point 0.5 m beyond reach: the DLS inverse and the
+    """Kinematic closed loop of §3.4 to a point 0.5 m beyond reach: the DLS inverse and the
     joint-speed scaling bound every speed, and the motion dies out."""
     c = EndpointController(iiwa, params(interface='velocity', max_linear_speed=0.5,
                                         max_angular_speed=1.0))
@@ -317,7 +318,7 @@ def test_law_table_and_bad_parameters(iiwa):
         ('endpoint_position', 'position'), ('endpoint_position', 'velocity'),
         ('endpoint_position', 'effort'), ('endpoint_force', 'velocity'),
         ('endpoint_force', 'effort'), ('joint', 'effort')]] == \
-        ['3.4', '3.4', '3.5', '3.7', '3.6', None]
+        [RESOLVED_RATE, RESOLVED_RATE, IMPEDANCE, FORCE_ADMITTANCE, DIRECT_FORCE, None]
     with pytest.raises(InputError, match='mode'):
         params(mode='cartesian')
     with pytest.raises(DimensionError, match='kp'):

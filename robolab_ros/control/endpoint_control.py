@@ -3,17 +3,20 @@
 The endpoint pose error is 6-D, ``e = [p_r - p; e_O]`` with ``e_O`` the orientation error
 (8.14) of :func:`robolab_ros.rotations.orientation_error`; velocities are twists ``[v; w]``
 in the base frame (the rows of the LOCAL_WORLD_ALIGNED Jacobian (4.6)). The laws, by mode and
-motor type (3.3):
+motor type (§3.3), each named by a module constant:
 
 =====================  ===========================  ===========================================
 mode                   position-controlled robot    torque-controlled robot
                        (position/velocity command)  (effort command)
 =====================  ===========================  ===========================================
-endpoint_position      (3.4): xd_c = xd_r + Kp e,    (3.5): F = K e + D (xd_r - xd),
-                       qd = J^+_DLS xd_c (4.15)      tau = J^T F + tau_dyn (6.6), (6.7)
-endpoint_force         (3.7) corrected:              (3.6): F = F_r + K_F (F_r - F_m) - D_F xd,
-                       xd = K_F (F_r - F_m),         tau = J^T F + tau_dyn
-                       qd = J^+_DLS xd
+endpoint_position      RESOLVED_RATE (§3.4):        IMPEDANCE (§3.5):
+                       xd_c = xd_r + Kp e (3.8),    F = K e + D (xd_r - xd) (3.10), (6.7),
+                       qd = J^+_DLS xd_c (3.9),     tau = J^T F (3.11),
+                       (4.15)                       tau_c = tau + tau_dyn (3.12), (6.6)
+endpoint_force         FORCE_ADMITTANCE (§3.7),     DIRECT_FORCE (§3.6):
+                       (3.16) corrected:            F = F_r + K_F (F_r - F_m) - D_F xd (3.13),
+                       xd = K_F (F_r - F_m),        tau = J^T F (3.14),
+                       qd = J^+_DLS xd (3.17)       tau_c = tau + tau_dyn (3.15)
 =====================  ===========================  ===========================================
 
 Additions a running robot needs, each documented where it acts:
@@ -28,7 +31,7 @@ Additions a running robot needs, each documented where it acts:
 - ``tau_dyn`` (6.6) is G(q) (``dynamics='gravity'``) or M(q) qdd_r + C(q, qd) qd + G(q) with
   qdd_r = J^+_DLS (xdd_r - Jdot qd) the joint acceleration of the reference
   (``dynamics='full'``, pinocchio's RNEA), or zero (``'none'``);
-- singularity robustness (4.3): every J^+ is the damped least-squares inverse (4.13), (4.15)
+- singularity robustness (§4.3): every J^+ is the damped least-squares inverse (4.13), (4.15)
   with the adaptive damping of :func:`robolab_ros.manipulator.inverses.adaptive_damping`; the
   commanded task velocity is limited in norm (linear and angular), the task force in norm,
   and the joint velocity scaled uniformly (its direction kept) so that no joint exceeds its
@@ -68,6 +71,14 @@ MODES = ('joint', 'endpoint_position', 'endpoint_force')
 INTERFACES = ('position', 'velocity', 'effort')
 DYNAMICS = ('none', 'gravity', 'full')
 NULL_SPACE_TASKS = ('none', 'posture', 'joint_limits', 'manipulability')
+
+# the laws (:attr:`EndpointControlParams.law`), named after what they do; the notes' sections
+RESOLVED_RATE = 'resolved_rate'          # §3.4 endpoint position, position-controlled
+IMPEDANCE = 'impedance'                  # §3.5 endpoint position, torque-controlled
+DIRECT_FORCE = 'direct_force'            # §3.6 endpoint force, torque-controlled
+FORCE_ADMITTANCE = 'force_admittance'    # §3.7 endpoint force, position-controlled
+LAW_SECTIONS = {RESOLVED_RATE: '§3.4', IMPEDANCE: '§3.5', DIRECT_FORCE: '§3.6',
+                FORCE_ADMITTANCE: '§3.7'}
 
 
 # ------------------------------------------------------------------------------------------
@@ -459,13 +470,14 @@ class EndpointControlParams:
 
     @property
     def law(self):
-        """The notes' equation of the active law: '3.4', '3.5', '3.6', '3.7' or None."""
+        """The active law: RESOLVED_RATE (§3.4), IMPEDANCE (§3.5), DIRECT_FORCE (§3.6),
+        FORCE_ADMITTANCE (§3.7), or None in 'joint' mode (its section: LAW_SECTIONS)."""
         if self.mode == 'joint':
             return None
         torque = self.interface == 'effort'
         if self.mode == 'endpoint_position':
-            return '3.5' if torque else '3.4'
-        return '3.6' if torque else '3.7'
+            return IMPEDANCE if torque else RESOLVED_RATE
+        return DIRECT_FORCE if torque else FORCE_ADMITTANCE
 
 
 @dataclass(slots=True)
@@ -501,7 +513,7 @@ class EndpointCommand:
 
 
 class EndpointController:
-    """The laws (3.4)-(3.7) with DLS, null-space tasks and dynamics compensation.
+    """The laws of §3.4-§3.7 with DLS, null-space tasks and dynamics compensation.
 
     Parameters
     ----------
@@ -521,8 +533,8 @@ class EndpointController:
         # what every tick uses, worked out once
         law = params.law
         self._law = law
-        self._force = law in ('3.6', '3.7')
-        self._full = law in ('3.5', '3.6') and params.dynamics == 'full'
+        self._force = law in (DIRECT_FORCE, FORCE_ADMITTANCE)
+        self._full = law in (IMPEDANCE, DIRECT_FORCE) and params.dynamics == 'full'
         self._force_idx = [i for i in range(6) if params.force_axes[i]]
         self._force_gain = params.force_gain.tolist()
         self._force_damping = params.force_damping.tolist()
@@ -610,9 +622,10 @@ class EndpointController:
         if law is None:
             return EndpointCommand(None, T, twist, e)
         F_r, F_m = _wrenches(wrench_ref, wrench_meas)
-        if law == '3.4' or law == '3.7':
-            return self._velocity_law(law, q, dt, reference, T, J, twist, e, F_r, F_m)
-        return self._torque_law(law, q, qd, reference, T, J, jdq, twist, e, F_r, F_m)
+        tick = _Tick(q, qd, dt, reference, T, J, jdq, twist, e, F_r, F_m)
+        if law == RESOLVED_RATE or law == FORCE_ADMITTANCE:
+            return self._velocity_law(tick)
+        return self._torque_law(tick)
 
     def _on_force_axes(self, x, F_r, F_m, twist):
         """Overwrite the force axes S of ``x`` (in place, 6 floats): K_F (F_r - F_m) (3.16)
@@ -629,12 +642,16 @@ class EndpointController:
             for i in self._force_idx:
                 x[i] = fr[i] + kf[i] * (fr[i] - fm[i]) - df[i] * tw[i]
 
-    def _velocity_law(self, law, q, dt, ref, T, J, twist, e, F_r, F_m):
+    def _velocity_law(self, tick):
+        """RESOLVED_RATE (§3.4) and FORCE_ADMITTANCE (§3.7): xd (3.8) or (3.16) on the force
+        axes, qd = J^+_DLS xd (3.9), (3.17) as (4.15) with the null space (5.1), limited,
+        and integrated for the position interface."""
         p = self.params
+        q, dt, J, T, twist, e = tick.q, tick.dt, tick.J, tick.T, tick.twist, tick.e
         limited = []
-        xdot = ref.twist + p.kp * e                           # (3.8), tracking form
-        if law == '3.7':                                      # (3.16) corrected
-            self._on_force_axes(xdot, F_r, F_m, None)
+        xdot = tick.ref.twist + p.kp * e                      # (3.8), tracking form
+        if self._law == FORCE_ADMITTANCE:                     # (3.16) corrected
+            self._on_force_axes(xdot, tick.F_r, tick.F_m, None)
         scale = _norm_scales(xdot, p.max_linear_speed, p.max_angular_speed)
         if scale is not None:
             xdot = xdot * scale
@@ -644,7 +661,7 @@ class EndpointController:
         qdot_n = None
         if p.null_space_task != 'none':
             qdot_n = p.null_space_gain * self._null_space_direction(q, J, svd)
-        qdot, lam, smin = dls_with_null_space(J, xdot, qdot_n, p.dls, svd)   # (4.15), (5.1)
+        qdot, lam, smin = dls_with_null_space(J, xdot, qdot_n, p.dls, svd)  # (3.9), (4.15)
         # joint speed and acceleration limits (uniform scaling, as scale_to_joint_limits),
         # then the position command, on 7 floats: cheaper than a dozen numpy calls
         ql = qdot.tolist()
@@ -679,12 +696,16 @@ class EndpointController:
         self.q_command = qc
         return EndpointCommand(qc.copy(), T, twist, e, lam, smin, tuple(limited))
 
-    def _torque_law(self, law, q, qd, ref, T, J, jdq, twist, e, F_r, F_m):
+    def _torque_law(self, tick):
+        """IMPEDANCE (§3.5) and DIRECT_FORCE (§3.6): F of (3.10)/(6.7) or (3.13) on the force
+        axes, limited; tau = J^T F (3.11), (3.14) plus tau_dyn (3.12), (3.15), (6.6), the
+        dynamic null space (6.12) and the joint-speed brake."""
         p = self.params
+        q, qd, ref, J, T, twist, e = tick.q, tick.qd, tick.ref, tick.J, tick.T, tick.twist, tick.e
         limited = []
-        F = p.stiffness * e - p.damping * (twist - ref.twist)            # (6.7), tracking
-        if law == '3.6':                                                   # (3.13)
-            self._on_force_axes(F, F_r, F_m, twist)
+        F = p.stiffness * e - p.damping * (twist - ref.twist)   # (3.10), (6.7), tracking
+        if self._law == DIRECT_FORCE:                                      # (3.13)
+            self._on_force_axes(F, tick.F_r, tick.F_m, twist)
         scale = _norm_scales(F, p.max_force, p.max_torque)
         if scale is not None:
             F = F * scale
@@ -702,14 +723,14 @@ class EndpointController:
                 - p.null_space_damping * qd
         m = self.model
         M = m._mass_matrix(q)
-        tau = np.dot(F, J)                                                 # J^T F
-        if p.dynamics == 'full':                           # M qdd_r + C qd + G (6.6)
+        tau = np.dot(F, J)                                      # J^T F (3.11), (3.14)
+        if p.dynamics == 'full':         # tau_c = tau + tau_dyn (3.12), (3.15), (6.6)
             # qdd_r = J^+_DLS (xdd_r - Jdot qd): dls_acceleration's arithmetic
             if smin <= 1e-12 * s_max and lam == 0.0:
                 raise InputError(f'J is singular (sigma_min {smin:.3e}) and lambda_max is '
                                  f'0: no damped solution; give DLSParams a lambda_max > 0')
             d = 1.0 / sv if lam == 0.0 else sv / (sv * sv + lam)
-            qdd = np.dot(d * np.dot(ref.accel - jdq, U), Vt)
+            qdd = np.dot(d * np.dot(ref.accel - tick.jdq, U), Vt)
             tau = tau + pin.rnea(m.model, m.data, q, qd, qdd)
         elif p.dynamics == 'gravity':
             tau = tau + pin.computeGeneralizedGravity(m.model, m.data, q)
@@ -751,6 +772,24 @@ class EndpointController:
         acc = pin.getFrameClassicalAcceleration(m.model, m.data, m.tip_frame_id,
                                                 pin.LOCAL_WORLD_ALIGNED)
         return np.concatenate([acc.linear, acc.angular])
+
+
+@dataclass(slots=True)
+class _Tick:
+    """What one tick of :meth:`EndpointController.update` hands its law: the checked inputs
+    and the measurement (pose T, Jacobian J, Jdot qd or None, twist J qd, pose error e)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    dt: float
+    ref: object                       # trajectories.endpoint.CartesianReference
+    T: np.ndarray
+    J: np.ndarray
+    jdq: Optional[np.ndarray]
+    twist: np.ndarray
+    e: np.ndarray
+    F_r: Optional[np.ndarray]
+    F_m: Optional[np.ndarray]
 
 
 # ------------------------------------------------------------------------------------------

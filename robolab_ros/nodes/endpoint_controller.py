@@ -1,4 +1,4 @@
-"""endpoint_controller: endpoint position and force control of the arm (L3.4-3.7).
+"""endpoint_controller: endpoint position and force control of the arm (§3.4-§3.7).
 
 On every ``/joint_states`` (the control rate) it computes the measured endpoint pose (FK) and
 publishes it on ``/endpoint_controller/pose``, in every mode. In the endpoint modes it also
@@ -9,8 +9,8 @@ forward-command topic of its ``command_interface``:
 ``mode``            position / velocity interface       effort interface
 ==================  ==================================  =========================
 joint               (no command: the joint controller commands the plant)
-endpoint_position   (3.4) qd = J^+_DLS (xd_r + Kp e)    (3.5) impedance + tau_dyn
-endpoint_force      (3.7) xd = K_F (F_r - F_m)          (3.6) F = F_r + K_F (F_r - F_m)
+endpoint_position   §3.4 qd = J^+_DLS (xd_r + Kp e)     §3.5 impedance + tau_dyn
+endpoint_force      §3.7 xd = K_F (F_r - F_m)           §3.6 F = F_r + K_F (F_r - F_m)
 ==================  ==================================  =========================
 
 Inputs: ``/endpoint_controller/trajectory`` (trajectory_msgs/MultiDOFJointTrajectory of the
@@ -44,7 +44,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from robolab_ros.control.endpoint_control import (DYNAMICS, INTERFACES, MODES,
+from robolab_ros.control.endpoint_control import (DYNAMICS, INTERFACES, LAW_SECTIONS, MODES,
                                                   NULL_SPACE_TASKS, EndpointControlParams)
 from robolab_ros.control.endpoint_loop import EndpointLoop
 from robolab_ros.errors import InputError
@@ -94,19 +94,19 @@ PARAMETERS = {
     'base_frame': Param(IIWA_BASE_FRAME, 'frame of trajectories, references and the pose'),
     'tip_frame': Param(IIWA_TIP_FRAME, 'endpoint link of the URDF'),
     'tool_offset': Param([0.0, 0.0, 0.0], 'endpoint in the tip frame, m', finite_list(3)),
-    'kp': Param([10.0] * 6, 'Kp of (3.4)/(4.15) per axis x y z rx ry rz, 1/s',
+    'kp': Param([10.0] * 6, 'Kp of (3.8)/(4.15) per axis x y z rx ry rz, 1/s',
                 _non_negative_list(6)),
     'stiffness': Param([1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0],
                        'impedance K (6.7), N/m and N m/rad', _non_negative_list(6)),
     'damping': Param([60.0, 60.0, 60.0, 0.1, 0.1, 0.1], 'impedance D (6.7), N s/m and '
                      'N m s/rad', _non_negative_list(6)),
-    'force_gain': Param([1.0] * 6, 'K_F of (3.6) (torque law), dimensionless',
+    'force_gain': Param([1.0] * 6, 'K_F of (3.13) (torque law), dimensionless',
                         _non_negative_list(6)),
     'force_admittance': Param([0.002, 0.002, 0.002, 0.02, 0.02, 0.02],
-                              'K_F of (3.7) (velocity law), m/(N s) and rad/(N m s)',
+                              'K_F of (3.16) (velocity law), m/(N s) and rad/(N m s)',
                               _non_negative_list(6)),
     'force_damping': Param([60.0, 60.0, 60.0, 0.1, 0.1, 0.1],
-                           'D_F on the force axes of (3.6), N s/m and N m s/rad',
+                           'D_F on the force axes of (3.13), N s/m and N m s/rad',
                            _non_negative_list(6)),
     'force_axes': Param([False, False, True, False, False, False],
                         'axes x y z rx ry rz (base frame) under force control; the others '
@@ -215,7 +215,7 @@ class EndpointControllerNode(Node):
         law = params.law
         self.get_logger().info(
             f'mode {p.mode}, {p.command_interface} interface'
-            + (f', law ({law})' if law else ', measuring only (joint mode)')
+            + (f', law {law} ({LAW_SECTIONS[law]})' if law else ', measuring only (joint mode)')
             + f', null space {p.null_space_task}, dynamics {p.dynamics}')
 
     def _report(self):
