@@ -5,6 +5,8 @@
     robolab bag record|play|info …   rosbag2 tools
     robolab report BAG [-o DIR]      an HTML page of plots of a recorded run
     robolab plot KIND …              control-design plots (step, bode, nyquist, ...)
+    robolab topic|node|param …       the ros2cli verbs (``robolab topic echo /joint_states``)
+    robolab doctor                   check the set-up and say what to fix
 
 Argument errors, unknown graphs, nodes or parameters exit with code 2 and one line naming
 the bad value and listing the valid ones.
@@ -18,7 +20,8 @@ from robolab_ros.dds import apply_profile
 from robolab_ros.launch import GRAPHS
 from robolab_ros.nodes.registry import NODES, PLANNED_NODES
 
-USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info} ...\n'
+USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info|topic|node|param|doctor} '
+         '...\n'
          f'  graphs: {", ".join(GRAPHS)}\n'
          f'  nodes: {", ".join(NODES)}')
 USAGE += ('\n  plots: robolab report BAG [-o DIR], '
@@ -69,7 +72,15 @@ def plot(argv):
     return importlib.import_module('robolab_ros.plotting.cli').main(argv)
 
 
+def _introspection(name):
+    def command(argv):
+        return getattr(importlib.import_module('robolab_ros.introspection.cli'),
+                       f'{name}_main')(argv)
+    return command
+
+
 COMMANDS = {'launch': launch, 'run': run, 'bag': bag}
+COMMANDS.update({name: _introspection(name) for name in ('topic', 'node', 'param', 'doctor')})
 COMMANDS.update(report=report, plot=plot)
 
 

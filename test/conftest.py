@@ -11,7 +11,8 @@ import pytest
 # modules whose tests start real processes over DDS
 GRAPH_MODULES = ('test_graph_endpoint', 'test_graph_manipulator', 'test_graph_trajectory',
                  'test_graph_vehicle', 'test_launcher', 'test_launcher_signals',
-                 'test_replay_regression', 'test_bag', 'test_discovery')
+                 'test_replay_regression', 'test_bag', 'test_discovery',
+                 'test_cli_introspection')
 
 
 def pytest_collection_modifyitems(config, items):
