@@ -5,7 +5,8 @@ publishers) and ``rosbags`` (rosbag2 reading and writing), and write bags a full
 install accepts (metadata version 9, Jazzy's QoS format, Jazzy's file naming).
 
 - :mod:`~robolab_ros.bag.recorder` -- ``record``: raw subscriptions, ``--all`` discovery,
-  QoS adapted to the publishers, SIGINT/SIGTERM close the bag cleanly.
+  QoS adapted to the publishers, SIGINT/SIGTERM close the bag cleanly; its rclpy node is
+  :class:`~robolab_ros.bag.recorder_node.RecorderNode`.
 - :mod:`~robolab_ros.bag.player` -- ``play``: recorded timing scaled by ``--rate``, recorded
   QoS (transient local stays latched), ``/clock``, remapping, waits for subscribers.
 - :mod:`~robolab_ros.bag.info` -- ``info``: like ``ros2 bag info``.
