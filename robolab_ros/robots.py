@@ -16,6 +16,9 @@ IIWA_TIP_FRAME = 'lbr_iiwa_link_7'
 IIWA_READY = (0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0)
 # the ready pose with the flange pointing straight down (joint 6 turned to 1.2416 rad)
 IIWA_TOOL_DOWN = (0.0, 0.6, 0.0, -1.3, 0.0, 1.2416, 0.0)
+# |q_i| limits (rad, IIWA_JOINTS order), from the URDF's <limit> tags
+IIWA_JOINT_LIMITS = (2.96705972839, 2.09439510239, 2.96705972839, 2.09439510239, 2.96705972839,
+                     2.09439510239, 3.05432619099)
 PLANAR_2DOF_JOINTS = ('joint_1', 'joint_2')
 
 _HERE = os.path.dirname(os.path.abspath(__file__))

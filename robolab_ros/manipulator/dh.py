@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robolab_ros.errors import DimensionError, InputError
+from robolab_ros.robots import IIWA_JOINT_LIMITS
 
 REVOLUTE = 'revolute'
 PRISMATIC = 'prismatic'
@@ -250,8 +251,6 @@ def standard_to_modified(links):
 # alpha_i is the twist about x_i from z_{i-1} to z_i: z->+y is -pi/2, +y->z is +pi/2,
 # z->-y is +pi/2, -y->z is -pi/2. Endpoint position equals link_7's origin; the orientation
 # differs from link_7's by one constant rotation.
-_IIWA_LIMITS = (2.96705972839, 2.09439510239, 2.96705972839, 2.09439510239, 2.96705972839,
-                2.09439510239, 3.05432619099)  # rad, from the URDF's <limit> tags
 _IIWA_DH = ((0.0, -np.pi / 2, 0.36), (0.0, np.pi / 2, 0.0), (0.0, np.pi / 2, 0.42),
             (0.0, -np.pi / 2, 0.0), (0.0, -np.pi / 2, 0.4), (0.0, np.pi / 2, 0.0),
             (0.0, 0.0, 0.081))  # (a m, alpha rad, d m); theta_i = q_i
@@ -260,7 +259,7 @@ _IIWA_DH = ((0.0, -np.pi / 2, 0.36), (0.0, np.pi / 2, 0.0), (0.0, np.pi / 2, 0.4
 def iiwa_dh_links():
     """Standard DH table (7.1.1) of pybullet_data's KUKA LBR iiwa, base to link_7's origin."""
     return tuple(DHLink(a, alpha, d, 0.0, REVOLUTE, -lim, lim, f'lbr_iiwa_joint_{i + 1}')
-                 for i, ((a, alpha, d), lim) in enumerate(zip(_IIWA_DH, _IIWA_LIMITS)))
+                 for i, ((a, alpha, d), lim) in enumerate(zip(_IIWA_DH, IIWA_JOINT_LIMITS)))
 
 
 def iiwa_dh_chain(convention='standard'):

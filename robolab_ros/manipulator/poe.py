@@ -41,7 +41,8 @@ import math
 import numpy as np
 
 from robolab_ros.errors import DimensionError, InputError
-from robolab_ros.manipulator.dh import _IIWA_LIMITS, PRISMATIC, joint_vector
+from robolab_ros.manipulator.dh import PRISMATIC, joint_vector
+from robolab_ros.robots import IIWA_JOINT_LIMITS
 
 __all__ = ['skew', 'twist_matrix', 'exp_twist', 'adjoint', 'screw_revolute', 'screw_prismatic',
            'PoEChain', 'iiwa_poe_chain']
@@ -259,5 +260,5 @@ def iiwa_poe_chain():
     screws = [screw_revolute(w, (0.0, 0.0, h)) for w, h in _IIWA_JOINTS]
     M = np.eye(4)
     M[2, 3] = 1.261
-    lim = np.array(_IIWA_LIMITS)
+    lim = np.array(IIWA_JOINT_LIMITS)
     return PoEChain(M, screws, tuple(f'lbr_iiwa_joint_{i}' for i in range(1, 8)), -lim, lim)

@@ -29,9 +29,10 @@ import numpy as np
 
 from robolab_ros import rotations
 from robolab_ros.errors import DimensionError, InputError
-from robolab_ros.trajectories.profiles import (_HOLD_DURATION, CubicProfile,
+from robolab_ros.trajectories.profiles import (HOLD_DURATION, CubicProfile,
                                                PiecewisePolynomial, QuinticProfile,
-                                               TrapezoidalProfile, Trajectory)
+                                               TrapezoidalProfile, Trajectory,
+                                               positive_duration)
 from robolab_ros.trajectories.scurve import SCurveProfile
 
 PROFILES = ('cubic', 'quintic', 'trapezoidal', 'scurve')
@@ -139,8 +140,8 @@ class CartesianLine:
                      _limit_ratio(ang[k], self.angle, names[1][k])) for k in range(3)]
         given = [any(x is not None for x in (lin[k], ang[k])) for k in range(3)]
         if self.length == 0.0 and self.angle == 0.0:   # no motion: hold for the duration
-            return QuinticProfile(0.0, 1.0, _positive_duration(duration)
-                                  if duration is not None else _HOLD_DURATION)
+            return QuinticProfile(0.0, 1.0, positive_duration(duration)
+                                  if duration is not None else HOLD_DURATION)
         sv, sa, sj = (x if np.isfinite(x) else None for x in s_lim)
         if profile == 'scurve':
             if sv is None or sa is None or sj is None:
@@ -151,7 +152,7 @@ class CartesianLine:
                 # a duration alone: seven segments of equal length (v, a, j = 2, 8, 64 for
                 # a unit move take 0.875 s, 0.125 s each), stretched to the duration
                 base = SCurveProfile(0.0, 1.0, 2.0, 8.0, 64.0)
-                return base.time_scaled(_positive_duration(duration) / base.duration)
+                return base.time_scaled(positive_duration(duration) / base.duration)
             return SCurveProfile(0.0, 1.0, sv, sa, sj, duration=duration)
         if profile == 'trapezoidal':
             if sv is not None and sa is not None:
@@ -162,13 +163,13 @@ class CartesianLine:
             return TrapezoidalProfile(0.0, 1.0, duration=duration, a_max=sa)
         cls = CubicProfile if profile == 'cubic' else QuinticProfile
         if sv is None and sa is None and sj is None and duration is not None:
-            return cls(0.0, 1.0, _positive_duration(duration))
+            return cls(0.0, 1.0, positive_duration(duration))
         if sv is None or sa is None:
             raise InputError(f'the {profile} profile needs a duration alone, or velocity and '
                              'acceleration limits (v_max and a_max, or w_max and dw_max)')
         p = cls.from_limits(0.0, 1.0, sv, sa, j_max=sj)
         if duration is not None:
-            T = _positive_duration(duration)
+            T = positive_duration(duration)
             if T < p.duration * (1 - 1e-9):
                 raise InputError(f'duration {T:.6g} s is shorter than the minimum '
                                  f'{p.duration:.6g} s of the {profile} profile for these limits')
@@ -226,13 +227,6 @@ class CartesianLine:
         if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
             t = np.append(t, self.duration)
         return t
-
-
-def _positive_duration(duration):
-    T = float(duration)
-    if not np.isfinite(T) or T <= 0:
-        raise InputError(f'duration must be a positive number of seconds; got {duration}')
-    return T
 
 
 # ---------------------------------------------------------------------------------------------

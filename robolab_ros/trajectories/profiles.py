@@ -32,7 +32,7 @@ import numpy as np
 
 from robolab_ros.errors import DimensionError, InputError
 
-_REL_TOL = 1e-9
+REL_TOL = 1e-9     # relative slack of the limit and minimum-time checks (rounding)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -320,7 +320,7 @@ class PiecewisePolynomial:
         for order, lim in ((1, v_max), (2, a_max), (3, j_max)):
             if lim is None:
                 continue
-            lim = _positive(f'limit of derivative {order}', lim, self.n_joints)
+            lim = positive_per_joint(f'limit of derivative {order}', lim, self.n_joints)
             peak = self.extrema(order)[0]
             k = max(k, float(np.max((peak / lim) ** (1.0 / order))))
         if k == 0.0:
@@ -332,8 +332,11 @@ class PiecewisePolynomial:
 # argument helpers
 # ---------------------------------------------------------------------------------------------
 
-def _joint_vectors(**named):
-    """Broadcast named scalars / (n,) arrays to a common (n,); also report scalar-ness."""
+def joint_vectors(**named):
+    """Broadcast named scalars / (n,) arrays to a common (n,); also report scalar-ness.
+
+    Returns ``(arrays, scalar)``: a dict of finite float (n,) copies by name, and True when
+    every input was a scalar (n = 1 then)."""
     arrs = {}
     n = None
     for name, v in named.items():
@@ -355,7 +358,8 @@ def _joint_vectors(**named):
     return out, scalar
 
 
-def _positive(name, value, n):
+def positive_per_joint(name, value, n):
+    """``value`` (a scalar or (n,)) as a float (n,) array of finite numbers > 0."""
     a = np.asarray(value, dtype=float)
     if a.ndim > 1 or (a.ndim == 1 and a.shape[0] != n):
         raise DimensionError(f'{name} has shape {a.shape}; expected a scalar or ({n},)')
@@ -364,7 +368,8 @@ def _positive(name, value, n):
     return a.copy() if a.ndim == 1 else np.full(n, float(a))
 
 
-def _duration(value, name='duration'):
+def positive_duration(value, name='duration'):
+    """``value`` as a float number of seconds, finite and > 0."""
     T = float(value)
     if not np.isfinite(T) or T <= 0:
         raise InputError(f'{name} must be a positive number of seconds; got {value}')
@@ -398,8 +403,8 @@ def cubic_coefficients(q0, q1, T, v0=0.0, v1=0.0):
     ndarray (n, 4)
         Ascending coefficients ``alpha_0 .. alpha_3`` per joint.
     """
-    T = _duration(T)
-    a, _ = _joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1)
+    T = positive_duration(T)
+    a, _ = joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1)
     A = np.array([[1.0, 0.0, 0.0, 0.0],
                   [0.0, 1.0, 0.0, 0.0],
                   [1.0, T, T ** 2, T ** 3],
@@ -422,8 +427,8 @@ def quintic_coefficients(q0, q1, T, v0=0.0, v1=0.0, a0=0.0, a1=0.0):
     ndarray (n, 6)
         Ascending coefficients per joint.
     """
-    T = _duration(T)
-    a, _ = _joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1, a0=a0, a1=a1)
+    T = positive_duration(T)
+    a, _ = joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1, a0=a0, a1=a1)
     A = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
                   [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
                   [0.0, 0.0, 2.0, 0.0, 0.0, 0.0],
@@ -449,7 +454,7 @@ def _minimum_polynomial_duration(build, v_max, a_max, j_max, lower_bound, rtol=1
         ok = True
         for order, lim in ((1, v_max), (2, a_max), (3, j_max)):
             if lim is not None:
-                ok &= bool(np.all(p.extrema(order)[0] <= lim * (1 + _REL_TOL)))
+                ok &= bool(np.all(p.extrema(order)[0] <= lim * (1 + REL_TOL)))
         return ok
 
     hi = max(lower_bound, 1e-6)
@@ -493,8 +498,8 @@ class CubicProfile(PiecewisePolynomial):
     """
 
     def __init__(self, q0, q1, duration, v0=0.0, v1=0.0):
-        T = _duration(duration)
-        _, scalar = _joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1)
+        T = positive_duration(duration)
+        _, scalar = joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1)
         c = cubic_coefficients(q0, q1, T, v0, v1)
         super().__init__(*_single_segment(c, T), squeeze=scalar)
         self.alpha = c[0] if scalar else c
@@ -507,10 +512,10 @@ class CubicProfile(PiecewisePolynomial):
         for the slowest joint (D = |q1 - q0|); with boundary velocities the smallest feasible
         T is searched. All joints share T (the slowest sets it).
         """
-        a, _ = _joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1)
+        a, _ = joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1)
         n = a['q0'].size
-        v_max, a_max = _positive('v_max', v_max, n), _positive('a_max', a_max, n)
-        j_max = None if j_max is None else _positive('j_max', j_max, n)
+        v_max, a_max = positive_per_joint('v_max', v_max, n), positive_per_joint('a_max', a_max, n)
+        j_max = None if j_max is None else positive_per_joint('j_max', j_max, n)
         _check_boundary('v0', a['v0'], v_max)
         _check_boundary('v1', a['v1'], v_max)
         D = np.abs(a['q1'] - a['q0'])
@@ -524,7 +529,7 @@ class CubicProfile(PiecewisePolynomial):
             T = _minimum_polynomial_duration(lambda T: cls(q0, q1, T, v0, v1),
                                              v_max, a_max, j_max, float(np.max(D / v_max)))
         if T == 0.0:
-            T = _HOLD_DURATION
+            T = HOLD_DURATION
         return cls(q0, q1, T, v0, v1)
 
 
@@ -549,8 +554,8 @@ class QuinticProfile(PiecewisePolynomial):
     """
 
     def __init__(self, q0, q1, duration, v0=0.0, v1=0.0, a0=0.0, a1=0.0):
-        T = _duration(duration)
-        _, scalar = _joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1, a0=a0, a1=a1)
+        T = positive_duration(duration)
+        _, scalar = joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1, a0=a0, a1=a1)
         c = quintic_coefficients(q0, q1, T, v0, v1, a0, a1)
         super().__init__(*_single_segment(c, T), squeeze=scalar)
         self.alpha = c[0] if scalar else c
@@ -563,10 +568,10 @@ class QuinticProfile(PiecewisePolynomial):
         (60 D / j_max)^(1/3)) for the slowest joint; otherwise the smallest feasible T is
         searched (use it to re-plan from a moving state without a velocity jump).
         """
-        a, _ = _joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1, a0=a0, a1=a1)
+        a, _ = joint_vectors(q0=q0, q1=q1, v0=v0, v1=v1, a0=a0, a1=a1)
         n = a['q0'].size
-        v_max, a_max = _positive('v_max', v_max, n), _positive('a_max', a_max, n)
-        j_max = None if j_max is None else _positive('j_max', j_max, n)
+        v_max, a_max = positive_per_joint('v_max', v_max, n), positive_per_joint('a_max', a_max, n)
+        j_max = None if j_max is None else positive_per_joint('j_max', j_max, n)
         for name in ('v0', 'v1'):
             _check_boundary(name, a[name], v_max)
         for name in ('a0', 'a1'):
@@ -582,15 +587,15 @@ class QuinticProfile(PiecewisePolynomial):
             T = _minimum_polynomial_duration(lambda T: cls(q0, q1, T, v0, v1, a0, a1),
                                              v_max, a_max, j_max, float(np.max(D / v_max)))
         if T == 0.0:
-            T = _HOLD_DURATION
+            T = HOLD_DURATION
         return cls(q0, q1, T, v0, v1, a0, a1)
 
 
-_HOLD_DURATION = 1e-3  # s: a move of zero length is a hold of this duration
+HOLD_DURATION = 1e-3  # s: a move of zero length is a hold of this duration
 
 
 def _check_boundary(name, value, limit):
-    bad = np.abs(value) > limit * (1 + _REL_TOL)
+    bad = np.abs(value) > limit * (1 + REL_TOL)
     if np.any(bad):
         j = int(np.argmax(bad))
         raise InputError(f'{name}[{j}] = {value[j]:.6g} exceeds its limit {limit[j]:.6g}; '
@@ -652,13 +657,13 @@ class TrapezoidalProfile(PiecewisePolynomial):
     """
 
     def __init__(self, q0, q1, *, duration=None, v_max=None, a_max=None):
-        a, scalar = _joint_vectors(q0=q0, q1=q1)
+        a, scalar = joint_vectors(q0=q0, q1=q1)
         q0v, q1v = a['q0'], a['q1']
         n = q0v.size
         D = np.abs(q1v - q0v)
         s = np.sign(q1v - q0v)
-        v_lim = None if v_max is None else _positive('v_max', v_max, n)
-        a_lim = None if a_max is None else _positive('a_max', a_max, n)
+        v_lim = None if v_max is None else positive_per_joint('v_max', v_max, n)
+        a_lim = None if a_max is None else positive_per_joint('a_max', a_max, n)
         self.minimum_duration = float('nan')
         if v_lim is not None and a_lim is not None:
             self.minimum_duration = float(np.max(trapezoidal_minimum_time(D, v_lim, a_lim)))
@@ -670,11 +675,11 @@ class TrapezoidalProfile(PiecewisePolynomial):
                                  f'got duration=None, v_max={v_max}, a_max={a_max}')
             T = self.minimum_duration
             if T == 0.0:
-                T = _HOLD_DURATION
+                T = HOLD_DURATION
         else:
-            T = _duration(duration)
+            T = positive_duration(duration)
             if np.isfinite(self.minimum_duration) and \
-                    T < self.minimum_duration * (1 - _REL_TOL):
+                    T < self.minimum_duration * (1 - REL_TOL):
                 raise InputError(f'duration {T:.6g} s is shorter than the minimum '
                                  f'{self.minimum_duration:.6g} s for these limits')
         if a_lim is None:

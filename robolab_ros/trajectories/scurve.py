@@ -38,8 +38,9 @@ import math
 import numpy as np
 
 from robolab_ros.errors import InputError
-from robolab_ros.trajectories.profiles import (_HOLD_DURATION, _REL_TOL, PiecewisePolynomial,
-                                               _duration, _joint_vectors, _positive)
+from robolab_ros.trajectories.profiles import (HOLD_DURATION, REL_TOL, PiecewisePolynomial,
+                                               joint_vectors, positive_duration,
+                                               positive_per_joint)
 
 _JERK_SIGNS = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
 
@@ -118,12 +119,12 @@ class SCurveProfile(PiecewisePolynomial):
     """
 
     def __init__(self, q0, q1, v_max, a_max, j_max, *, duration=None):
-        arr, scalar = _joint_vectors(q0=q0, q1=q1)
+        arr, scalar = joint_vectors(q0=q0, q1=q1)
         q0v, q1v = arr['q0'], arr['q1']
         n = q0v.size
-        v = _positive('v_max', v_max, n)
-        a = _positive('a_max', a_max, n)
-        j = _positive('j_max', j_max, n)
+        v = positive_per_joint('v_max', v_max, n)
+        a = positive_per_joint('a_max', a_max, n)
+        j = positive_per_joint('j_max', j_max, n)
         q0l, q1l = q0v.tolist(), q1v.tolist()
         vl, al, jl = v.tolist(), a.tolist(), j.tolist()
         mins = [_minimum_time_1d(abs(q1l[i] - q0l[i]), vl[i], al[i], jl[i]) for i in range(n)]
@@ -138,10 +139,10 @@ class SCurveProfile(PiecewisePolynomial):
                                                               - vl[i]) <= 1e-12 * vl[i])
                                    for i, m in enumerate(mins)])
         if duration is None:
-            T = self.minimum_duration if self.minimum_duration > 0 else _HOLD_DURATION
+            T = self.minimum_duration if self.minimum_duration > 0 else HOLD_DURATION
         else:
-            T = _duration(duration)
-            if T < self.minimum_duration * (1 - _REL_TOL):
+            T = positive_duration(duration)
+            if T < self.minimum_duration * (1 - REL_TOL):
                 raise InputError(f'duration {T:.6g} s is shorter than the minimum '
                                  f'{self.minimum_duration:.6g} s of the S-curve for these '
                                  'limits')

@@ -20,7 +20,7 @@ from scipy.interpolate import BSpline
 from scipy.linalg import solve_banded
 
 from robolab_ros.errors import DimensionError, InputError
-from robolab_ros.trajectories.profiles import (PiecewisePolynomial, _positive,
+from robolab_ros.trajectories.profiles import (PiecewisePolynomial, positive_per_joint,
                                                cubic_coefficients, trapezoidal_minimum_time)
 
 
@@ -234,6 +234,6 @@ def via_times_from_limits(q_via, v_max, a_max):
     if q2.ndim != 2 or q2.shape[0] < 2 or not np.all(np.isfinite(q2)):
         raise InputError(f'q_via must be a finite (m+1, n) array with m+1 >= 2; got {q.shape}')
     n = q2.shape[1]
-    v, a = _positive('v_max', v_max, n), _positive('a_max', a_max, n)
+    v, a = positive_per_joint('v_max', v_max, n), positive_per_joint('a_max', a_max, n)
     seg = trapezoidal_minimum_time(np.diff(q2, axis=0), v, a).max(axis=1)
     return np.concatenate([[0.0], np.cumsum(np.maximum(seg, 1e-3))])
