@@ -7,14 +7,14 @@ Mirrors joint_state_broadcaster + forward_command_controller + force_torque_sens
   step count, every step; ``/joint_states`` (position, velocity, effort = torque actually
   applied) and the wrist wrench at ``publish_rate`` Hz of sim time;
 - listens on the command topic of its ``command_interface`` only, with the motors of the
-  notes (3.3):
+  notes (§3.3):
 
-  * position (3.3.1, position-controlled motor, I = K (q_c - q_m)): PyBullet's constraint
+  * position (§3.3.1, position-controlled motor, I = K (q_c - q_m) (3.3)): PyBullet's constraint
     motor servoes every joint to the commanded angle with the URDF's effort limit as its
     maximum torque, so a push on the arm is rigidly opposed (it gives way only where the
     push needs more than the effort limit);
   * velocity: the same motors servo the commanded joint velocities;
-  * effort (3.3.2, torque-controlled motor): the default motors are disabled, the commanded
+  * effort (§3.3.2, torque-controlled motor): the default motors are disabled, the commanded
     torques act, and so do gravity and every push: the arm moves when pushed unless the
     controller holds it.
 

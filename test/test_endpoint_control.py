@@ -156,6 +156,8 @@ def test_limits_keep_directions():
 # -- the laws -----------------------------------------------------------------------------
 
 def test_3_4_resolved_rate_tracks_the_commanded_twist(iiwa):
+    """§3.4: J qd realises xd = xd_r + Kp e, the tracking form of (3.8) through qd = J^+ xd
+    (3.9) (away from singularities the DLS inverse (4.15) is exact)."""
     c = EndpointController(iiwa, params(interface='velocity', kp=[5.0] * 6))
     T = iiwa.fk(Q_TEST)
     ref = CartesianReference(offset_pose(T, [0.01, 0.0, -0.02], [0.0, 0.01, 0.0]),
@@ -181,6 +183,9 @@ def test_3_4_position_interface_integrates_and_clips_the_lead(iiwa):
 
 
 def test_3_5_impedance_torque_is_6_6_6_7_with_the_6_12_null_space(iiwa):
+    """§3.5: tau_c = J^T F + tau_dyn (3.11), (3.12) with F = K e + D (xd_r - xd) (3.10),
+    (6.7) and G(q) as tau_dyn, against task_dynamics' impedance force and dynamic
+    task-priority torque (6.12)."""
     p = params(null_space_task='posture', null_space_stiffness=10.0, null_space_damping=5.0)
     c = EndpointController(iiwa, p)
     qd = RNG.normal(size=7) * 0.2
@@ -218,6 +223,8 @@ def test_3_5_full_dynamics_realises_the_reference_acceleration(iiwa):
 
 
 def test_3_6_force_law_on_force_axes_impedance_on_the_others(iiwa):
+    """§3.6: on the force axis F = F_r + K_F (F_r - F_m) (3.13), tau = J^T F + tau_dyn
+    (3.14), (3.15); the other axes follow the impedance."""
     p = params(mode='endpoint_force', force_gain=[2.0] * 6, force_damping=[0.0] * 6)
     c = EndpointController(iiwa, p)
     T = iiwa.fk(Q_TEST)
@@ -237,8 +244,9 @@ def test_3_6_force_law_on_force_axes_impedance_on_the_others(iiwa):
 
 
 def test_3_7_admittance_regulates_the_force_against_a_spring_wall(iiwa):
-    """Kinematic closed loop: ideal velocity-controlled joints, a wall at z = z_w below the
-    endpoint of stiffness k_w; xd = K_F (F_r - F_m) brings F_m to F_r, other axes hold."""
+    """Kinematic closed loop (§3.7): ideal velocity-controlled joints, a wall at z = z_w below
+    the endpoint of stiffness k_w; xd = K_F (F_r - F_m) (3.16), qd = J^+ xd (3.17) brings F_m
+    to F_r, other axes hold."""
     k_w, K_F = 1e4, 0.002
     p = params(mode='endpoint_force', interface='velocity', force_gain=[K_F] * 6)
     c = EndpointController(iiwa, p)

@@ -4,8 +4,8 @@ The desired state (q_d, qd_d, qdd_d) comes from the executed trajectory
 (:mod:`robolab_ros.trajectories.execution`); a feedback law per command interface turns it
 into the motor command. With e = q_d - q and e_dot = qd_d - qd:
 
-- position interface (3.3.1, position-controlled motor, I = K (q_c - q_m) (3.3)): the command
-  is the reference position plus a per-joint PID correction,
+- position interface (§3.3.1, position-controlled motor, I = K (q_c - q_m) (3.3)): the
+  command is the reference position plus a per-joint PID correction,
   q_c = r + Kp e + Ki int(e) dt + Kd e_dot with e = r - q, so the motor's own stiffness does
   the work and the integral removes any droop gravity leaves;
 - velocity interface: joint_trajectory_controller's law on the reference,
@@ -13,19 +13,18 @@ into the motor command. With e = q_d - q and e_dot = qd_d - qd:
 
   The integral is conditional: a joint's error is integrated only while its reference is
   (nearly) at rest, |r_dot| < ``integrate_below``. While the reference moves, the measured
-  position lags it by the loop's transport delay (a few ms over DDS), and integrating that
-  lag winds up: with Ki = 1/s a 0.2 rad step then overshoots by 1.3 % in the graph and
-  settles slowly back (measured); the droop the integral is for shows at rest.
+  position lags it by the loop's transport delay, and integrating that lag winds up (a step
+  overshoots and settles slowly back); the droop the integral is for shows at rest.
 
   The reference r of these two interfaces is the desired state passed through a
   :class:`ReferenceModel`, r_ddot = qdd_d + Kd_r (qd_d - r_dot) + Kp_r (q_d - r): a
   trajectory that starts where r is passes unchanged (r = q_d), a step of q_d becomes the
   critically damped response of omega_n (settling in 5.8 / omega_n). Without it a step goes
-  straight to the motor's servo, which saturates at its effort limit: PyBullet's iiwa servo
-  overshoots a 0.2 rad step by 77 % on joint 1 and 105 % on joint 2 (joint_trajectory_
-  controller forwards the step all the same; ``reference_omega_n = 0`` does that here);
-- effort interface (3.3.2, torque-controlled motor), three laws on the desired state itself
-  (e = q_d - q):
+  straight to the motor's servo, which saturates at its effort limit and overshoots
+  (joint_trajectory_controller forwards the step all the same; ``reference_omega_n = 0``
+  does that here);
+- effort interface (§3.3.2, torque-controlled motor), three laws on the desired state
+  itself (e = q_d - q):
 
   ``'pd_gravity'`` (3.6), PD plus gravity compensation with constant diagonal gains,
   tau = G(q) + Kq e + Dq e_dot (Kq in N m/rad, Dq in N m s/rad per joint);
@@ -36,28 +35,21 @@ into the motor command. With e = q_d - q and e_dot = qd_d - qd:
   ``'computed_torque'`` (6.5), tau = M(q) (qdd_d + Kd e_dot + Kp e) + C(q, qd) qd + G(q):
   the error obeys e_ddot + Kd e_dot + Kp e = 0 exactly when the model is exact.
 
-Why the inertia weighting: the iiwa's M(q) spans 0.001 to 3 kg m^2 (joint 7 to joint 2).
-Constant diagonal gains fast enough for the shoulder make the light, coupled wrist modes
-unstable at a 2 ms control tick with a few ms of transport delay: the damping term of the
-lightest mode must satisfy roughly Dq dt / m < 1. With M(q) in the loop every joint behaves
-as a unit mass and one Kp, Kd (omega_n^2, 2 zeta omega_n) fit all joints.
+Why the inertia weighting: a 7-DoF arm's M(q) spans orders of magnitude from the wrist to
+the shoulder. Constant diagonal gains fast enough for the shoulder make the light, coupled
+wrist modes unstable at a ms control tick with a few ms of transport delay: the damping
+term of the lightest mode must satisfy roughly Dq dt / m < 1. With M(q) in the loop every
+joint behaves as a unit mass and one Kp, Kd (omega_n^2, 2 zeta omega_n) fit all joints.
 :func:`pd_loop_spectral_radius` evaluates the sampled, delayed PD loop linearised at a
-configuration, so the stable gain range of ``'pd_gravity'`` is computed rather than guessed.
-On the iiwa at the ready pose q = (0, 0.6, 0, -1.3, 0, 0.8, 0), a 2 ms tick and one tick of
-delay: equal gains on all joints are stable only up to Dq = 0.47 N m s/rad (with
-Kq = 10 N m/rad; 0.27 with two ticks of delay), far too soft for the shoulder; gains scaled
-per joint by M_jj at the ready pose (:func:`diagonal_pd_gains`) are stable there up to
-omega_n = 26 rad/s (16 with two ticks), but the omega_n = 10 set is unstable at about 10 %
-of random configurations, because M(q) changes and its off-diagonal terms couple the
-joints. The inertia-weighted laws stay stable at omega_n = 100 rad/s with two ticks of
-delay. Use 'pd_gravity' near the pose its gains were scaled for, and the inertia-weighted
-laws for motion.
+configuration, so the stable gain range of ``'pd_gravity'`` is computed rather than guessed
+(the iiwa's ranges: README, "joint_controller"). Use 'pd_gravity' near the pose its gains
+were scaled for (:func:`diagonal_pd_gains`), and the inertia-weighted laws for motion.
 
-Pure numpy; the ``joint_controller`` node converts messages and calls :meth:`update`. A tick
-is a few microseconds of numpy and one pinocchio call: the effort laws are each one inverse
-dynamics evaluation where the model offers ``rnea`` (computed torque is RNEA(q, qd, a),
-inertia-weighted PD + G is RNEA(q, 0, a)), and the per-tick inputs get a cheap screen (shape
-and a finite sum) with the full check and its message only when it trips.
+Pure numpy; the ``joint_controller`` node converts messages and calls :meth:`update`. The
+effort laws are each one inverse dynamics evaluation where the model offers ``rnea``
+(computed torque is RNEA(q, qd, a), inertia-weighted PD + G is RNEA(q, 0, a)), and the
+per-tick inputs get a cheap screen (shape and a finite sum) with the full check and its
+message only when it trips.
 """
 
 import math
@@ -272,7 +264,7 @@ class JointTrackingController:
         e = q_d - q
         e_dot = qd_d - qd
         m = self.model
-        if p.effort_law == 'pd_gravity':                                        # (3.6)
+        if p.effort_law == 'pd_gravity':     # tau_load = G(q) (3.5) plus the PD of (3.6)
             return m.gravity(q) + p.pd_kp * e + p.pd_kd * e_dot
         if p.effort_law == 'inertia_pd':                 # G + M a = RNEA(q, 0, a)
             a = p.effort_kp * e + p.effort_kd * e_dot

@@ -188,6 +188,7 @@ class DHChain:
         """
         z, t, T = self.joint_axes(q)
         J = np.empty((6, self.nq))
+        # revolute: v = w x r (8.1) with w = z per unit joint rate, r from the axis to the tip
         J[:3] = np.where(self._prismatic[:, None], z, np.cross(z, T[:3, 3] - t)).T
         J[3:] = np.where(self._prismatic[:, None], 0.0, z).T
         return J

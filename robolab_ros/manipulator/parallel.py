@@ -39,6 +39,9 @@ SPHERICAL = 3
 def grubler(m, n_bodies, joint_dofs):
     """Endpoint (mobility) DoF M = m (N - 1 - J) + sum f_i (5.3).
 
+    The DoF count (1.1) made explicit: the N - 1 moving bodies could have m (N - 1) DoF, and
+    each joint removes m - f_i of them (its constraints).
+
     Parameters
     ----------
     m : int

@@ -271,7 +271,9 @@ class WheelConfiguration:
         return np.diag([rolling_row(self.wheels[i])[1] for i in self.driven])
 
     def C1(self, beta_s=None):
-        """Sliding rows of the fixed and steered standard wheels, (k, 3) (9.13)-(9.14)."""
+        """Sliding rows of the fixed and steered standard wheels, (k, 3) (9.13)-(9.14): the
+        C(beta_s) = [C_f; C_s(beta_s)] of the no-slip condition C(beta_s) R xi_dot_I = 0
+        (9.20), whose rank gives the degree of mobility (9.21)."""
         b = self.betas(beta_s)
         return np.array([sliding_row(self.wheels[i], b[i]) for i in self.constraining]
                         ).reshape(-1, 3)
@@ -502,6 +504,10 @@ def diff_drive_configuration(r, l, castor=None):
 
     ``castor`` = (x, d) (m) adds a passive castor wheel at (x, 0) with offset d; it changes
     neither the kinematics nor the degrees of freedom.
+
+    Its wheels' rows are the notes' rolling constraints (9.15)-(9.16), [1 0 -l] and
+    [1 0 l], and sliding constraints (9.17), [0 1 0] twice (:func:`rolling_row`,
+    :func:`sliding_row`).
     """
     wheels = [Wheel('fixed', math.pi / 2, 0.0, l, r, name='A (left)'),
               Wheel('fixed', -math.pi / 2, math.pi, l, r, name='B (right)')]
