@@ -286,6 +286,7 @@ class ManipulatorSim:
             return
         self._motors_dirty = False
         if self.holding or self.interface == 'position':
+            # the position-controlled motor (3.3): PyBullet's servo turns q_c - q_m into torque
             target = self.hold_q if self.holding else self.command
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.POSITION_CONTROL,
                                          targetPositions=target.tolist(),

@@ -4,7 +4,7 @@
 # equations: number -> formula, read from the notes by `tools/equations.py --notes NOTES`.
 floor:
   cited: 218
-  tested: 192
+  tested: 210
 left_out:
   '2.13': 'the Laplace transform of a signal, y(t) -> Y(s): the code never transforms signals; it works
     with transfer functions built from the state-space model, (2.15)-(2.19) in control/lti.py'

@@ -723,7 +723,7 @@ class EndpointController:
                 - p.null_space_damping * qd
         m = self.model
         M = m._mass_matrix(q)
-        tau = np.dot(F, J)                                      # J^T F (3.11), (3.14)
+        tau = np.dot(F, J)                              # J^T F (3.11), (3.14), (4.8)
         if p.dynamics == 'full':         # tau_c = tau + tau_dyn (3.12), (3.15), (6.6)
             # qdd_r = J^+_DLS (xdd_r - Jdot qd): dls_acceleration's arithmetic
             if smin <= 1e-12 * s_max and lam == 0.0:

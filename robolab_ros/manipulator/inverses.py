@@ -64,7 +64,8 @@ def pinv_tall(J):
 
 
 def pseudo_inverse(J):
-    """J^+ by (4.10) for a wide or square J, by (4.11) for a tall one (TNT)."""
+    """J^+ by (4.10) for a wide or square J, by (4.11) for a tall one (TNT); for a square,
+    invertible J it is J^-1 of (4.7)."""
     J = _matrix('J', J)
     return pinv_wide(J) if J.shape[0] <= J.shape[1] else pinv_tall(J)
 

@@ -210,7 +210,8 @@ def planar_gravity(q, params=DEFAULT_PARAMS):
 
 
 def planar_inverse_dynamics(q, qd, qdd, params=DEFAULT_PARAMS):
-    """tau = M(q) qdd + C(q, qd) + G(q), N m (6.5)."""
+    """tau = M(q) qdd + C(q, qd) + G(q), N m (6.5): the Lagrange equations (6.3)-(6.4) of
+    L = T - V (6.1), (6.2), worked out for this arm."""
     qdd = _vec2('qdd', qdd, 'rad/s^2')
     return (planar_mass_matrix(q, params) @ qdd + planar_coriolis(q, qd, params)
             + planar_gravity(q, params))

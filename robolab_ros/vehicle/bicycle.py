@@ -161,7 +161,8 @@ def ackermann_angles(L, B, R):
 
 
 def ackermann_small_angle(L, B, R):
-    """Small-angle Ackermann angles (inner, outer) (rad) of (9.26): L / (R -+ B/2)."""
+    """Small-angle Ackermann angles (inner, outer) (rad) of (9.26): L / (R -+ B/2), each
+    wheel's arctan(L / R) ~ L / R of (9.25)."""
     return L / (R - B / 2), L / (R + B / 2)
 
 
@@ -196,13 +197,14 @@ def ackermann_wheel_angles(delta, L, B):
 # ---------------------------------------------------------------------------------------------
 
 def kinematic_sideslip(delta, lf, lr):
-    """Kinematic sideslip at the CoG (rad): beta = atan(lr tan(delta) / (lf + lr)) (9.38)."""
+    """Kinematic sideslip at the CoG (rad): beta = atan(lr tan(delta) / (lf + lr)) (9.34),
+    (9.38)."""
     return math.atan(lr * math.tan(delta) / (lf + lr))
 
 
 def kinematic_turn_radius(delta, lf, lr):
-    """Turn radius of the CoG (m) of the kinematic bicycle: R = lr / sin(beta) (9.29), equal to
-    (lf + lr) / (tan(delta) cos(beta)) (9.32). Signed like delta; inf for delta = 0."""
+    """Turn radius of the CoG (m) of the kinematic bicycle: R = lr / sin(beta) (9.29)-(9.31),
+    equal to (lf + lr) / (tan(delta) cos(beta)) (9.32). Signed like delta; inf for delta = 0."""
     beta = kinematic_sideslip(delta, lf, lr)
     return math.inf if beta == 0 else lr / math.sin(beta)
 
@@ -332,7 +334,9 @@ def classify_steering(K_us, tol=1e-6):
 
 
 def steady_state_axle_forces(p, R, u):
-    """Axle forces (F_yf, F_yr) (N) of steady cornering (9.51)-(9.52)."""
+    """Axle forces (F_yf, F_yr) (N) of steady cornering (9.51)-(9.52): the solution of the
+    force balance F_yf + F_yr = m u^2 / R (9.48) and the moment balance
+    lf F_yf - lr F_yr = 0 (9.49)-(9.50)."""
     may = p.m * u * u / R
     return p.lr / p.L * may, p.lf / p.L * may
 
@@ -340,7 +344,9 @@ def steady_state_axle_forces(p, R, u):
 def steady_state_steer(p, R, u):
     """Steering angle (rad) for steady cornering at radius R (m), speed u (m/s) (9.53).
 
-    delta = L / R + K_us a_y / g with a_y = u^2 / R (9.45) (erratum: the notes print a for g).
+    delta = L / R + K_us a_y / g with a_y = u^2 / R (9.45), (9.56) (erratum: the notes print a
+    for g): delta = L / R + alpha_f - alpha_r (9.43) = L / R + F_yf / C_alpha_f - F_yr /
+    C_alpha_r (9.44) with the axle forces of (9.51)-(9.52).
     """
     check_finite('R (m)', R)
     if R == 0:
@@ -349,7 +355,8 @@ def steady_state_steer(p, R, u):
 
 
 def yaw_rate_gain(p, u):
-    """Steady-state yaw-rate gain r / delta (1/s) of (9.58): u / (L + K_us u^2 / g).
+    """Steady-state yaw-rate gain r / delta (1/s) of (9.58): u / (L + K_us u^2 / g), from
+    r = u / R (9.55) in delta = (r / u) (L + K_us u^2 / g) (9.57).
 
     Infinite at the critical speed of an oversteering vehicle and negative beyond it.
     """

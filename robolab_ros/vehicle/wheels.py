@@ -554,8 +554,8 @@ def diff_drive_inverse(v, omega, r, l):
 def integrate_unicycle(pose, v, omega, dt):
     """Exact pose update over ``dt`` (s) at constant forward speed v (m/s), yaw rate omega (rad/s).
 
-    pose = (x, y, theta) (m, m, rad) in the inertial frame; the robot moves on a circular arc
-    (a straight line when omega = 0).
+    pose = xi_I = (x, y, theta) (9.1) (m, m, rad) in the inertial frame; the robot moves on a
+    circular arc (a straight line when omega = 0).
     """
     x, y, th = (float(p) for p in pose)
     dth = omega * dt
