@@ -291,7 +291,10 @@ def scan_tests(known):
         if not base.startswith('test_'):
             continue
         source = open(path, encoding='utf-8').read()
-        tree = ast.parse(source)
+        try:
+            tree = ast.parse(source)
+        except SyntaxError:            # pytest reports it; the table counts what parses
+            continue
         rel = os.path.relpath(path, ROOT).replace(os.sep, '/')
         seen[rel] = _imports(tree) | conftest_imports
         mentioned[rel] = _names(tree) | conftest_names

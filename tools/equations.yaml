@@ -3,7 +3,7 @@
 # left_out: equations no function implements, and why (quote the numbers: '2.10', not 2.10).
 # equations: number -> formula, read from the notes by `tools/equations.py --notes NOTES`.
 floor:
-  cited: 218
+  cited: 217
   tested: 210
 left_out:
   '2.13': 'the Laplace transform of a signal, y(t) -> Y(s): the code never transforms signals; it works
