@@ -18,7 +18,6 @@
 import json
 import os
 import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -28,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import Table, time_us
-from robolab_ros.launch.domains import reserve_domain_id
+from robolab_ros.launch.harness import graph_env, reserve_domain_id, stop_process
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = ROOT / 'test' / 'bag_fixtures'
@@ -38,11 +37,6 @@ SECONDS = 2.0
 SUMMARY = re.compile(r'^\s+/js: received (\d+), written (\d+)$', re.M)
 
 
-def _env(domain):
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
-
-
 def _start(args, env):
     return subprocess.Popen([sys.executable, *args], env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -50,14 +44,7 @@ def _start(args, env):
 
 
 def _stop(proc, timeout=15.0):
-    for sig in (signal.SIGINT, signal.SIGKILL):
-        if proc.poll() is None:
-            os.killpg(proc.pid, sig)
-            try:
-                proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                continue
-    return proc.stdout.read()
+    return stop_process(proc, timeout)[1]
 
 
 def _record_rate(env, tmp, rate, depth):
@@ -203,7 +190,7 @@ def _writer_costs(tmp):
 
 def run():
     domain = reserve_domain_id()
-    env = _env(domain)
+    env = graph_env(domain)
     tables = []
     with tempfile.TemporaryDirectory() as tmp:
         for depth in DEPTHS:

@@ -1,4 +1,4 @@
-"""DDS discovery: from a new subscriber's node creation to its first message (issue 12).
+"""DDS discovery: from a new subscriber's node creation to its first message.
 
 A publisher process sends a 7-joint JointState at 500 Hz (as the plant sends
 ``/joint_states``); then, 20 times, a new subscriber process creates its node, subscribes and
@@ -21,7 +21,6 @@ delivery.
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -32,7 +31,7 @@ import numpy as np
 
 from bench.common import Table
 from robolab_ros import dds
-from robolab_ros.launch.domains import reserve_domain_id
+from robolab_ros.launch.harness import graph_env, reserve_domain_id, stop_process
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = ROOT / 'test' / 'discovery_probe.py'
@@ -62,9 +61,9 @@ ANNOUNCEMENTS_ONLY = """<?xml version="1.0" encoding="UTF-8" ?>
 
 
 def _env(domain, discovery_range, profile):
-    env = {k: v for k, v in os.environ.items() if k not in dds.PROFILE_ENV_VARS}
-    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range,
-               OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
+    env = graph_env(domain, discovery_range)
+    for name in dds.PROFILE_ENV_VARS:
+        env.pop(name, None)
     if profile:
         dds.set_profile(env, profile)
     return env
@@ -77,13 +76,7 @@ def _start(args, env):
 
 
 def _stop(proc):
-    for sig in (signal.SIGINT, signal.SIGKILL):
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, sig)
-                proc.wait(5)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                continue
+    stop_process(proc)
     if proc.stdout:
         proc.stdout.close()
 

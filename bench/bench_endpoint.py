@@ -3,16 +3,17 @@
 - The endpoint-controller tick as the ``endpoint_controller`` node runs it per joint state:
   ``model.fk`` + the trajectory sample + the F/T conversion (``frame_pose`` +
   :func:`wrench_on_environment`) + :meth:`EndpointController.update`, for every law
-  (3.4)-(3.7) on every command interface, with the DLS inverse (4.15), a null-space task
+  §3.4-§3.7 on every command interface, with the DLS inverse (4.15), a null-space task
   ((5.1) kinematic or (6.12) dynamic) and, for the torque laws, the dynamics. Target: median
   <= 100 us for every law, null-space task and dynamics (the PASS column).
 - Its pieces, timed alone: FK + Jacobian (+ Jdot qd), dynamics terms, SVD + DLS, null space,
   the node-side work, and pinocchio's bare FK + frame Jacobian as the floor.
 - The joint-controller tick: :meth:`TrajectoryExecutor.update` + :meth:`JointTrackingController
   .update` per interface and effort law. Target: median <= 50 us.
-- Baseline: the same ticks of the code before issue 11 (``robolab_ros`` at commit
-  ``BASELINE``, loaded from git into private modules), measured in the same run: the
-  ``x faster`` column is baseline median / median. Without git the column reads n/a.
+- Baseline: the same ticks of the code before the compute work of 2026-12-15
+  (``robolab_ros`` at commit ``BASELINE``, loaded from git into private modules),
+  measured in the same run: the ``x faster`` column is baseline median / median. Without
+  git the column reads n/a.
 - The running graph (``test/endpoint_graph.py``: plant + endpoint controller as processes,
   real time, no lockstep): how many control ticks per second of sim time reach the plant's
   500 Hz ``/joint_states``, the gaps between ticks, in joint mode (pose only) and in the
@@ -29,9 +30,10 @@ import types
 import numpy as np
 
 from bench.common import Table, time_us
+from robolab_ros.launch.harness import start_process, stop_process
 from robolab_ros.robots import IIWA_READY
 
-BASELINE = '10ecd2fba075441f3e53faad6fe2103c6c56c015'   # before issue 11's compute work
+BASELINE = '10ecd2fba075441f3e53faad6fe2103c6c56c015'   # before the compute work of 2026-12-15
 ENDPOINT_TARGET_US = 100.0
 JOINT_TARGET_US = 50.0
 READY = list(IIWA_READY)
@@ -39,16 +41,16 @@ Q = np.array([0.3, 0.7, -0.4, -1.2, 0.5, 0.9, -0.3])
 QD = np.linspace(-0.3, 0.3, 7)
 DT = 0.002
 LAWS = [   # (name, mode, interface)
-    ('(3.4) velocity interface', 'endpoint_position', 'velocity'),
-    ('(3.4) position interface (integrated)', 'endpoint_position', 'position'),
-    ('(3.5) impedance, effort', 'endpoint_position', 'effort'),
-    ('(3.6) force, effort', 'endpoint_force', 'effort'),
-    ('(3.7) force, velocity interface', 'endpoint_force', 'velocity'),
-    ('(3.7) force, position interface', 'endpoint_force', 'position'),
+    ('§3.4 velocity interface', 'endpoint_position', 'velocity'),
+    ('§3.4 position interface (integrated)', 'endpoint_position', 'position'),
+    ('§3.5 impedance, effort', 'endpoint_position', 'effort'),
+    ('§3.6 force, effort', 'endpoint_force', 'effort'),
+    ('§3.7 force, velocity interface', 'endpoint_force', 'velocity'),
+    ('§3.7 force, position interface', 'endpoint_force', 'position'),
 ]
 TASKS = ('none', 'posture', 'joint_limits', 'manipulability')
 
-# the modules issue 11 changed, in import order (each may import the ones before it)
+# the modules the compute work changed, in import order (each may import the ones before it)
 _BASELINE_MODULES = [
     ('robolab_ros.manipulator.inverses', 'robolab_ros/manipulator/inverses.py'),
     ('robolab_ros.manipulator.task_priority', 'robolab_ros/manipulator/task_priority.py'),
@@ -399,8 +401,7 @@ def _graph_rate(sets, seconds):
     node.create_subscription(JointState, '/joint_states', lambda m: states.append(st(m)), 1000)
     ex = make_executor(ctx)
     ex.add_node(node)
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = start_process(cmd, env, capture=False)
     try:
         deadline = time.monotonic() + 60
         while len(poses) < 50 and time.monotonic() < deadline:
@@ -411,14 +412,7 @@ def _graph_rate(sets, seconds):
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
     finally:
-        import signal
-        for sig, wait in ((signal.SIGINT, 8), (signal.SIGKILL, 2)):
-            if proc.poll() is None:
-                os.killpg(proc.pid, sig)
-                try:
-                    proc.wait(wait)
-                except subprocess.TimeoutExpired:
-                    pass
+        stop_process(proc, 8.0)
         node.destroy_node()
         ctx.try_shutdown()
     p, s = np.array(sorted(poses)), np.array(sorted(states))
@@ -436,9 +430,9 @@ def graph_table(seconds):
                                           'max ms'])
     for name, sets in [
             ('joint mode (pose only)', ['/**.mode=joint']),
-            ('(3.4) velocity interface', ['/**.mode=endpoint_position',
+            ('§3.4 velocity interface', ['/**.mode=endpoint_position',
                                           '/**.command_interface=velocity']),
-            ('(3.5) effort, full dynamics', ['/**.mode=endpoint_position',
+            ('§3.5 effort, full dynamics', ['/**.mode=endpoint_position',
                                              '/**.command_interface=effort'])]:
         t.rows.append([name] + _graph_rate(sets, seconds))
     return t

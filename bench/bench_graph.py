@@ -12,9 +12,6 @@
 
 import json
 import os
-import signal
-import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -22,38 +19,23 @@ import time
 import numpy as np
 
 from bench.common import Table
-from robolab_ros.launch.domains import reserve_domain_id
-
-
-def _env(domain):
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
+from robolab_ros.launch.harness import (Launched, graph_env, reserve_domain_id, start_process,
+                                        stop_process)
 
 
 def _start(args, env):
-    return subprocess.Popen([sys.executable, *args], env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def _stop(proc):
-    for sig, wait in ((signal.SIGINT, 5), (signal.SIGKILL, 2)):
-        if proc.poll() is None:
-            os.killpg(proc.pid, sig)
-            try:
-                proc.wait(wait)
-            except subprocess.TimeoutExpired:
-                pass
+    return start_process(['python', *args], env, capture=False)
 
 
 def _collect(domain, topic, seconds, before=None):
     """Run bench.latency_sub for ``seconds``; return its [(stamp_ns, recv_ns)] log."""
     out = tempfile.mktemp(suffix='.json')
-    sub = _start(['-m', 'bench.latency_sub', topic, out], _env(domain))
+    sub = _start(['-m', 'bench.latency_sub', topic, out], graph_env(domain))
     time.sleep(2.0)  # discovery
     if before:
         before()
     time.sleep(seconds)
-    _stop(sub)
+    stop_process(sub)
     with open(out) as f:
         return json.load(f)
 
@@ -61,11 +43,11 @@ def _collect(domain, topic, seconds, before=None):
 def plant_throughput(seconds=5.0):
     d = reserve_domain_id()
     plant = _start(['-m', 'sim_nodes.manipulator_plant', '--ros-args', '-p',
-                    'real_time_factor:=0.0'], _env(d))
+                    'real_time_factor:=0.0'], graph_env(d))
     try:
         log = _collect(d, '/joint_states', seconds)
     finally:
-        _stop(plant)
+        stop_process(plant)
     stamps = np.array([s for s, _ in log]) * 1e-9
     recv = np.array([r for _, r in log]) * 1e-9
     wall = recv[-1] - recv[0]
@@ -143,18 +125,12 @@ def latency(seconds=8.0):
 
 def cpu_share(seconds=5.0):
     d = reserve_domain_id()
-    proc = subprocess.Popen([sys.executable, '-m', 'robolab_ros.cli', 'launch', 'manipulator',
-                             '--domain-id', str(d)], env=_env(d), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    launched = Launched(['manipulator', '--domain-id', str(d)], graph_env(d))
     from robolab_ros.launch.manipulator import GRAPH
-    pids = {}
     t_end = time.monotonic() + 30
-    while len(pids) < len(GRAPH.nodes) and time.monotonic() < t_end:
-        line = proc.stdout.readline()
-        if line.startswith('started '):
-            name, pid = line.split()[1], int(line.split('pid=')[1])
-            pids[name] = pid
-    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
+    while len(launched.pids()) < len(GRAPH.nodes) and time.monotonic() < t_end:
+        time.sleep(0.1)
+    pids = launched.pids()
     time.sleep(8.0)  # past every node's start-up (imports, model loading)
     tick = os.sysconf('SC_CLK_TCK')
 
@@ -167,11 +143,7 @@ def cpu_share(seconds=5.0):
     time.sleep(seconds)
     c1 = {n: cpu(p) for n, p in pids.items()}
     w1 = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
+    launched.stop()
     rows = [[n, 100.0 * (c1[n] - c0[n]) / (w1 - w0)] for n in pids]
     return Table('CPU share per node process, manipulator graph at real time '
                  '(% of one core)', ['node', 'CPU %'], rows)

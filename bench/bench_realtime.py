@@ -16,8 +16,6 @@ torque laws and full dynamics: every tick computes the whole law, as while execu
 
 import json
 import os
-import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -26,7 +24,8 @@ import time
 import numpy as np
 
 from bench.common import Table
-from robolab_ros.launch.domains import reserve_domain_id
+from robolab_ros.launch.harness import (Launched, Monitor, graph_env, reserve_domain_id,
+                                        stop_process)
 
 WARMUP_S = 8.0
 WINDOW_S = 10.0
@@ -37,10 +36,10 @@ CONFIGS = (
     ('joint mode idle, real time', ()),
     ('joint mode idle, real time, thread_priority 0',
      ('/**.thread_priority=0',)),
-    ('endpoint torque (3.5), full dynamics, real time',
+    ('endpoint torque §3.5, full dynamics, real time',
      ('/**.mode=endpoint_position', '/**.command_interface=effort',
       'endpoint_controller.dynamics=full')),
-    ('endpoint force (3.6), real time',
+    ('endpoint force §3.6, real time',
      ('/**.mode=endpoint_force', '/**.command_interface=effort')),
 )
 
@@ -60,83 +59,37 @@ def _cpu_ticks(pid):
     return total
 
 
-def _env(domain):
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
-
-
-def _stop(proc):
-    for sig, wait in ((signal.SIGINT, 8), (signal.SIGKILL, 2)):
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, sig)
-                proc.wait(wait)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                pass
-
-
-class _Diagnostics:
-    """This process's subscription to /diagnostics: the plant's per-second statuses."""
-
-    def __init__(self, domain):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        from robolab_ros.nodes.runtime import make_executor
-        from robolab_ros.ros.qos import DIAGNOSTICS_QOS
-
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node('bench_realtime', context=self.ctx)
-        self.plant = []
-        self.collect = False
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on, DIAGNOSTICS_QOS)
-        self.ex = make_executor(self.ctx)
-        self.ex.add_node(self.node)
-
-    def _on(self, msg):
-        for s in msg.status:
-            if s.name == 'manipulator_plant' and self.collect:
-                self.plant.append({kv.key: kv.value for kv in s.values})
-
-    def spin(self, seconds):
-        end = time.monotonic() + seconds
-        while (left := end - time.monotonic()) > 0:
-            self.ex.spin_once(timeout_sec=min(left, 0.1))
-
-    def close(self):
-        self.node.destroy_node()
-        self.ctx.try_shutdown()
-
-
 def graph_row(name, sets):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from robolab_ros.ros.qos import DIAGNOSTICS_QOS
+    from robolab_ros.ros.topics import DIAGNOSTICS
     domain = reserve_domain_id()
-    diag = _Diagnostics(domain)
-    log = tempfile.NamedTemporaryFile('w+', suffix='.log', delete=False)
-    cmd = [sys.executable, '-m', 'robolab_ros.cli', 'launch', 'manipulator', '--domain-id',
-           str(domain)]
+    mon = Monitor(domain, 'bench_realtime')
+    mon.record(DiagnosticArray, DIAGNOSTICS, qos=DIAGNOSTICS_QOS)
+    args = ['manipulator', '--domain-id', str(domain)]
     for s in sets:
-        cmd += ['--set', s]
-    proc = subprocess.Popen(cmd, env=_env(domain), stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+        args += ['--set', s]
+    launched = Launched(args, graph_env(domain))
     try:
-        diag.spin(WARMUP_S)
-        with open(log.name) as f:
-            pids = dict(re.findall(r'started (\S+) pid=(\d+)', f.read()))
-        c0 = {n: _cpu_ticks(int(p)) for n, p in pids.items()}
+        time.sleep(WARMUP_S)
+        pids = launched.pids()
+        c0 = {n: _cpu_ticks(p) for n, p in pids.items()}
         t0 = time.monotonic()
-        diag.collect = True
-        diag.spin(WINDOW_S)
+        mon.clear(DIAGNOSTICS)
+        time.sleep(WINDOW_S)
         wall = time.monotonic() - t0
-        cpu = {n: (_cpu_ticks(int(p)) - c0[n]) / TICK / wall * 100 for n, p in pids.items()}
+        cpu = {n: (_cpu_ticks(p) - c0[n]) / TICK / wall * 100 for n, p in pids.items()}
+        plant = [{kv.key: kv.value for kv in st.values} for msg in mon.messages(DIAGNOSTICS)
+                 for st in msg.status if st.name == 'manipulator_plant']
     finally:
-        _stop(proc)
-        diag.close()
-    states = sum(int(d.get('joint states', 0)) for d in diag.plant)
-    answered = sum(int(d.get('answered', 0)) for d in diag.plant)
-    p50 = [float(d['answer latency p50 (us)']) for d in diag.plant
+        launched.stop()
+        mon.close()
+    states = sum(int(d.get('joint states', 0)) for d in plant)
+    answered = sum(int(d.get('answered', 0)) for d in plant)
+    p50 = [float(d['answer latency p50 (us)']) for d in plant
            if 'answer latency p50 (us)' in d]
-    p99 = [float(d['answer latency p99 (us)']) for d in diag.plant
+    p99 = [float(d['answer latency p99 (us)']) for d in plant
            if 'answer latency p99 (us)' in d]
     return [name, cpu.get('manipulator_plant', 0.0), cpu.get('joint_controller', 0.0),
             cpu.get('endpoint_controller', 0.0), cpu.get('manipulator_planner', 0.0),
@@ -147,7 +100,7 @@ def graph_row(name, sets):
 
 def pair_row():
     domain = reserve_domain_id()
-    env = _env(domain)
+    env = graph_env(domain)
     out = tempfile.mktemp(suffix='.json')
     echo = subprocess.Popen([sys.executable, '-m', 'bench.rt_pair', 'echo'], env=env,
                             start_new_session=True, stdout=subprocess.DEVNULL,
@@ -164,8 +117,8 @@ def pair_row():
         c1 = (_cpu_ticks(pub.pid), _cpu_ticks(echo.pid))
         pub.wait(30)
     finally:
-        _stop(pub)
-        _stop(echo)
+        stop_process(pub)
+        stop_process(echo)
     with open(out) as f:
         res = json.load(f)
     rtt = np.array(res['rtt_ns']) / 1e3

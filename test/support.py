@@ -1,53 +1,18 @@
 """Helpers for graph tests: isolated DDS domains and process handling.
 
 Every graph test runs on its own ``ROS_DOMAIN_ID`` (reserved by a file lock, so parallel
-test processes never share one) with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Processes
+test processes never share one) with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
+(:func:`robolab_ros.launch.harness.graph_env`); launcher runs and monitors are the
+harness's ``Launched`` and ``Monitor``. Processes
 are started in their own process group and stopped by that group, never by name.
 """
 
 import os
-import signal
-import subprocess
-import sys
 import time
 
 from robolab_ros.launch.domains import DOMAIN_RANGE, reserve_domain_id  # noqa: F401
-
-
-def ros_env(domain_id, **extra):
-    """The environment for a node process of an isolated test graph."""
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
-    env.update({k: str(v) for k, v in extra.items()})
-    return env
-
-
-def start(args, env, **kw):
-    """Start ``args`` (a list; ``python`` means this interpreter) in a new process group."""
-    if args[0] == 'python':
-        args = [sys.executable] + list(args[1:])
-    return subprocess.Popen(args, env=env, start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, **kw)
-
-
-def stop(proc, timeout=5.0):
-    """Stop a process group started by :func:`start`: SIGINT, then SIGTERM, then SIGKILL.
-
-    Returns (returncode, output)."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        if proc.poll() is not None:
-            break
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            break
-        try:
-            proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            continue
-    out = proc.stdout.read() if proc.stdout else ''
-    return proc.returncode, out
+from robolab_ros.launch.harness import start_process as start  # noqa: F401
+from robolab_ros.launch.harness import stop_process as stop  # noqa: F401
 
 
 def group_alive(pgid):

@@ -20,8 +20,9 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from rosbags.rosbag2 import Writer
 from ruamel.yaml import YAML
-from support import reserve_domain_id, ros_env, start, stop, wait_for
+from support import reserve_domain_id, start, stop, wait_for
 
+from robolab_ros.launch.harness import graph_env
 from robolab_ros.bag import qos as bag_qos
 from robolab_ros.bag.catalog import MessageCatalog, import_message_type
 from robolab_ros.bag.cli import main, parse_size
@@ -144,7 +145,7 @@ def start_listener(env, out, topics):
 def recorded(tmp_path_factory):
     """Bag A: ``record --all`` (MCAP, split by duration) of a talker whose /late starts later."""
     tmp = tmp_path_factory.mktemp('bag')
-    env = ros_env(reserve_domain_id())
+    env = graph_env(reserve_domain_id())
     latched = start(['python', TALKER, '--stream', '/latched:string:1:0:latched',
                      '--linger', '30'], env)
     bag = tmp / 'a'
@@ -297,7 +298,7 @@ def test_play_options_and_sim_time_recording_closed_by_sigterm(recorded):
 
 
 def test_sigterm_closes_a_sqlite3_bag_split_by_duration(tmp_path):
-    env = ros_env(reserve_domain_id())
+    env = graph_env(reserve_domain_id())
     bag = tmp_path / 'c'
     rec = start(BAG + ['record', '-o', str(bag), '/js', '--storage', 'sqlite3',
                        '--max-bag-duration', '0.3'], env)
@@ -322,7 +323,7 @@ def test_sigterm_closes_a_sqlite3_bag_split_by_duration(tmp_path):
 
 def test_record_of_an_unavailable_type_is_one_error_and_a_closed_bag(tmp_path):
     """A recorder that cannot import geometry_msgs, asked for /js and /be (TwistStamped)."""
-    env = ros_env(reserve_domain_id())
+    env = graph_env(reserve_domain_id())
     bag = tmp_path / 'u'
     hide = ("import sys; sys.modules['geometry_msgs.msg'] = None; "  # its import now fails
             'from robolab_ros.bag.cli import main; sys.exit(main(sys.argv[1:]))')
@@ -350,7 +351,7 @@ def _stop_term(proc, timeout=10.0):
 
 def test_play_loops_until_sigint(tmp_path):
     bag = _small_bag(tmp_path / 'loop')  # two messages 1 s apart
-    env = ros_env(reserve_domain_id())
+    env = graph_env(reserve_domain_id())
     player = start(BAG + ['play', str(bag), '--loop', '--rate', '8',
                           '--wait-for-subscribers', '0'], env)
     wait_for(lambda: player.poll() is not None, 2.0)  # a loop lasts 0.125 s

@@ -1,4 +1,4 @@
-"""Discovery-sensitive behaviour (issue 12), under both ROS_AUTOMATIC_DISCOVERY_RANGE values.
+"""Discovery-sensitive behaviour, under both ROS_AUTOMATIC_DISCOVERY_RANGE values.
 
 - The project's Fast DDS profile (config/fastdds_discovery.xml, robolab_ros/dds.py) is what
   the launcher, ``robolab run`` and the bag tools give their processes, unless the user set a
@@ -27,8 +27,9 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from support import reserve_domain_id, ros_env, start, stop, wait_for
+from support import reserve_domain_id, start, stop, wait_for
 
+from robolab_ros.launch import harness
 from robolab_ros import dds
 from robolab_ros.bag.catalog import MessageCatalog
 from robolab_ros.bag.storage import BagWriter, open_reader
@@ -46,8 +47,7 @@ FAIL_FAST_S = 30.0
 
 def graph_env(discovery_range, **extra):
     """An isolated domain, the discovery range under test, and the project's DDS profile."""
-    env = ros_env(reserve_domain_id(), ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range,
-                  **extra)
+    env = harness.graph_env(reserve_domain_id(), discovery_range, **extra)
     for name in dds.PROFILE_ENV_VARS:
         env.pop(name, None)
     return dds.apply_profile(env)

@@ -21,14 +21,14 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from endpoint_graph import write_config
-from probe import Launched, Probe
+from robolab_ros.launch.harness import Launched, Monitor, graph_env
 from robolab_ros.control.lti import step_metrics
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.robots import (IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_READY, IIWA_TOOL_DOWN,
                                 resolve_urdf)
 from robolab_ros.ros.conversions import endpoint_trajectory_msg
 from robolab_ros.trajectories.cartesian import CartesianLine
-from support import reserve_domain_id, ros_env, start, stop, wait_for
+from support import reserve_domain_id, start, stop, wait_for
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 READY = list(IIWA_READY)
@@ -58,10 +58,10 @@ class Graph:
 
     def __init__(self, tmp_path, sets, plant_only=False, lockstep=False):
         self.domain = reserve_domain_id()
-        self.probe = Probe(self.domain)
+        self.probe = Monitor(self.domain)
         self.probe.record(JointState, '/joint_states', depth=5000)
         self.probe.record(WrenchStamped, '/force_torque_sensor_broadcaster/wrench', depth=5000)
-        env = ros_env(self.domain)
+        env = graph_env(self.domain)
         if plant_only:
             args = ['python', '-m', 'sim_nodes.manipulator_plant', '--ros-args']
             for s in sets:
@@ -265,7 +265,7 @@ def test_position_controlled_plant_rigidly_opposes_a_push_torque_controlled_give
 
 
 # ------------------------------------------------------------------------------------------
-# (3.4), (3.5): a Cartesian straight line at 0.2 m/s
+# §3.4, §3.5: a Cartesian straight line at 0.2 m/s
 # ------------------------------------------------------------------------------------------
 
 def run_line(g):
@@ -297,10 +297,10 @@ def run_line(g):
     return rms, err[-1], (float(np.median(cruise)), float(np.percentile(speed, 99))), code, out
 
 
-# (3.4) on the position interface runs in the lock-step test mode here: at real time it
+# §3.4 on the position interface runs in the lock-step test mode here: at real time it
 # tracked with 0.17-0.35 mm RMS in most runs but with 24-25 mm (an oscillation at ~1 m/s) in
 # some runs on a loaded machine, fresh-clone CI included (2026-12-17). Open in issue "Real
-# time"; the torque law (3.5) holds 0.07 mm at real time.
+# time"; the torque law §3.5 holds 0.07 mm at real time.
 @pytest.mark.parametrize('interface,rms_max,lockstep', [('position', 5e-3, True),
                                                         ('effort', 2e-3, False)])
 def test_straight_line_at_0p2_m_per_s(graph, interface, rms_max, lockstep):
@@ -346,12 +346,12 @@ def test_torque_line_robust_to_slow_and_lost_ticks(graph, lossy):
 
 
 # ------------------------------------------------------------------------------------------
-# (3.6), (3.7): force regulation against the table
+# §3.6, §3.7: force regulation against the table
 # ------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize('interface,lossy', [
     ('velocity', None), ('effort', None),
-    # (3.6) acts on the measured interval between states: stable on a 250 Hz plant and on
+    # §3.6 acts on the measured interval between states: stable on a 250 Hz plant and on
     # one that loses 20 % of its joint states at random
     ('effort', 'manipulator_plant.publish_rate=250.0'),
     ('effort', 'manipulator_plant.drop_joint_states=0.2')])
@@ -490,10 +490,10 @@ def test_point_beyond_reach_bounded_speeds_no_growing_oscillation(graph):
 
 def test_manipulator_graph_joint_mode_pose_only(tmp_path):
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     probe.record(PoseStamped, '/endpoint_controller/pose', depth=5000)
     probe.record(JointState, '/joint_states', depth=5000)
-    launched = Launched(['manipulator', '--domain-id', str(d)], ros_env(d))
+    launched = Launched(['manipulator', '--domain-id', str(d)], graph_env(d))
     try:
         assert wait_for(lambda: len(probe.messages('/endpoint_controller/pose')) > 200, 90), \
             launched.output()[-3000:]

@@ -6,6 +6,7 @@ process it started by process group.
 """
 
 import os
+import re
 import signal
 import time
 
@@ -15,9 +16,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from probe import Launched, Probe
+from robolab_ros.launch.harness import Launched, Monitor, graph_env
 from robolab_ros.robots import IIWA_JOINTS, IIWA_READY
-from support import reserve_domain_id, ros_env, start, stop, wait_for
+from support import reserve_domain_id, start, stop, wait_for
 
 GOAL = [0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5]
 START = list(IIWA_READY)   # config/manipulator.yaml initial_positions
@@ -46,9 +47,9 @@ def graph():
 
     def make(*args):
         d = reserve_domain_id()
-        probe = Probe(d)
+        probe = Monitor(d)
         probe.record(JointState, '/joint_states')
-        launched = Launched(['manipulator', '--domain-id', str(d), *args], ros_env(d))
+        launched = Launched(['manipulator', '--domain-id', str(d), *args], graph_env(d))
         made.append((launched, probe))
         assert wait_for(lambda: len(probe.messages('/joint_states')) > 10, 60), \
             launched.output()
@@ -102,9 +103,9 @@ def test_reaches_joint_goal(graph, interface):
 
 def test_bad_commands_are_dropped_and_last_valid_kept():
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     probe.record(JointState, '/joint_states')
-    plant = start(['python', '-m', 'sim_nodes.manipulator_plant'], ros_env(d))
+    plant = start(['python', '-m', 'sim_nodes.manipulator_plant'], graph_env(d))
     try:
         assert wait_for(lambda: len(probe.messages('/joint_states')) > 10, 60)
         pub = probe.publisher(Float64MultiArray, '/forward_position_controller/commands')
@@ -174,9 +175,9 @@ def test_exit_on_failure_stops_the_graph(graph):
 
 def test_duration_ends_the_run_in_graph_time():
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     probe.record(JointState, '/joint_states')
-    launched = Launched(['manipulator', '--domain-id', str(d), '--duration', '6.0'], ros_env(d))
+    launched = Launched(['manipulator', '--domain-id', str(d), '--duration', '6.0'], graph_env(d))
     try:
         code = launched.proc.wait(90)
         assert code == 0, launched.output()
@@ -206,7 +207,7 @@ def test_recorded_run_starts_at_graph_time_zero(tmp_path, discovery_range):
     bag = tmp_path / 'run'
     launched = Launched(['manipulator', '--domain-id', str(d), '--duration', '3.0',
                          '--record', str(bag)],
-                        ros_env(d, ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range))
+                        graph_env(d, ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range))
     try:
         code = launched.proc.wait(150)
     finally:
@@ -225,3 +226,32 @@ def test_recorded_run_starts_at_graph_time_zero(tmp_path, discovery_range):
     assert t[0] <= 0.002 + 1e-9, t[:3]
     in_run = [x for x in t if x <= 3.0 + 1e-9]
     assert abs(len(in_run) - 1500) <= 15, (len(in_run), len(t))
+
+
+def test_plant_none_waits_for_the_driver_and_counts_the_duration_from_ready():
+    """--plant none: the launcher names the missing driver until something publishes
+    /joint_states (here the plant, started on its own as a real driver would be), then says
+    the graph is ready and counts --duration (wall time) from that moment."""
+    d = reserve_domain_id()
+    launched = Launched(['manipulator', '--domain-id', str(d), '--plant', 'none',
+                         '--duration', '3.0'], graph_env(d))
+    driver = None
+    try:
+        assert launched.wait_line('started joint_controller', 60), launched.output()
+        time.sleep(3.0)
+        assert 'graph ready' not in launched.output()           # no driver: not ready
+        driver = start(['python', '-m', 'robolab_ros.cli', 'run', 'manipulator_plant',
+                        '--ros-args', '-p', "ready_subscribers:=['']"], graph_env(d))
+        assert launched.wait_line('graph ready after', 90), launched.output()
+        t_ready = time.monotonic()
+        code = launched.wait(90)
+        ran = time.monotonic() - t_ready
+    finally:
+        if driver is not None:
+            stop(driver)
+        launched.kill()
+    out = launched.output()
+    assert code == 0, out
+    assert 3.0 <= ran, (ran, out)                               # --duration from ready on
+    assert re.search(r'diagnostics: joint_controller OK: .*commands out rate \(Hz\) '
+                     r'[1-9]\d\d', out), out                        # it answered the driver

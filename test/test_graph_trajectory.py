@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory
 
-from probe import Launched, Probe
+from robolab_ros.launch.harness import Launched, Monitor, graph_env
 from robolab_ros import rotations
 from robolab_ros.control.lti import step_metrics
 from robolab_ros.launch.graph import config_dir, load_config
@@ -30,7 +30,7 @@ from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, iiwa_urdf_path
 from robolab_ros.trajectories.execution import (RawTrajectory, TrajectoryExecutor,
                                                 validate_trajectory)
-from support import reserve_domain_id, ros_env, wait_for
+from support import reserve_domain_id, wait_for
 
 CONFIG = load_config(os.path.join(config_dir(), 'manipulator.yaml'))
 SPEC = CONFIG['joint_controller']
@@ -78,7 +78,7 @@ def alive(pid):
 class Graph:
     def __init__(self, interface, rtf):
         self.domain = reserve_domain_id()
-        self.probe = p = Probe(self.domain)
+        self.probe = p = Monitor(self.domain)
         p.record(JointState, '/joint_states')
         p.record(JointTrajectory, '/joint_trajectory_controller/joint_trajectory')
         p.record(MultiDOFJointTrajectory, '/endpoint_controller/trajectory')
@@ -87,7 +87,7 @@ class Graph:
         self.launched = Launched(['manipulator', '--domain-id', str(self.domain), '--set',
                                   f'/**.command_interface={interface}', '--set',
                                   f'manipulator_plant.real_time_factor={rtf}'],
-                                 ros_env(self.domain))
+                                 graph_env(self.domain))
         self.goal_joints = p.publisher(JointState, '/goal_joints')
         self.goal_pose = p.publisher(PoseStamped, '/goal_pose')
         self.jtc = p.publisher(JointTrajectory, '/joint_trajectory_controller/joint_trajectory')

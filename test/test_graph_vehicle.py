@@ -24,9 +24,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from scipy.spatial import cKDTree
 from std_msgs.msg import Bool, Float64MultiArray
 
-from probe import Launched, Probe
+from robolab_ros.launch.harness import Launched, Monitor, graph_env
 from robolab_ros.vehicle.planning import scenario_path
-from support import reserve_domain_id, ros_env, start, stop, wait_for
+from support import reserve_domain_id, start, stop, wait_for
 
 RTF = 1.0           # the plants at real time, as a vehicle drives (INTERFACES.md "Real time")
 LR = 0.155          # racecar rear axle -> CoG (m), config/vehicle.yaml
@@ -118,7 +118,7 @@ class Run:
 def drive(law, path, sets=(), timeout=120.0, extra_topics=()):
     """Launch the vehicle graph, send ``path`` as the route, wait for the stop; a Run."""
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     probe.record(Odometry, '/odom')
     probe.record(Float64MultiArray, '/vehicle_lateral_controller/diagnostics')
     for msg_type, topic in extra_topics:
@@ -130,7 +130,7 @@ def drive(law, path, sets=(), timeout=120.0, extra_topics=()):
                          '--set', 'vehicle_planner.scenario=none',
                          '--set', 'vehicle_planner.use_route_headings=true',
                          '--set', f'vehicle_lateral_controller.law={law}',
-                         '--set', f'vehicle_plant.real_time_factor={RTF}', *sets], ros_env(d))
+                         '--set', f'vehicle_plant.real_time_factor={RTF}', *sets], graph_env(d))
     try:
         def discovered():
             n = probe.node
@@ -215,12 +215,12 @@ def test_lead_vehicle_blocks_the_lane_and_control_switches_bumplessly():
 def test_planner_preset_and_bad_routes_rejected():
     """--plant none: planner and controller only, on wall time."""
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     plans = []
     probe.node.create_subscription(PathMsg, '/plan', plans.append, PLAN_QOS)
     route_pub = probe.node.create_publisher(PathMsg, '/route', PLAN_QOS)
     launched = Launched(['vehicle', '--domain-id', str(d), '--plant', 'none',
-                         '--set', 'vehicle_planner.scenario=double_lane_change'], ros_env(d))
+                         '--set', 'vehicle_planner.scenario=double_lane_change'], graph_env(d))
     try:
         assert wait_for(lambda: plans, 60), launched.output()[-3000:]
         x, y = plan_arrays(plans[-1])
@@ -260,10 +260,10 @@ def test_planner_preset_and_bad_routes_rejected():
 
 def test_plant_brakes_on_stale_reference_and_drops_bad_ones():
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     probe.record(Odometry, '/odom')
     plant = start(['python', '-m', 'sim_nodes.vehicle_plant', '--ros-args', '-p',
-                   'real_time_factor:=1.0'], ros_env(d))
+                   'real_time_factor:=1.0'], graph_env(d))
     try:
         assert wait_for(lambda: len(probe.messages('/odom')) > 10, 60)
         pub = probe.node.create_publisher(
@@ -303,11 +303,11 @@ def test_diff_drive_square_shows_odometry_drift():
     """A 2 m square driven on the encoder odometry: where (9.19) thinks the husky is vs where
     the simulator has it."""
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     probe.record(Odometry, '/odom')
     probe.record(Odometry, '/ground_truth/odom')
     launched = Launched(['diff_drive', '--domain-id', str(d),
-                         '--set', f'diff_drive_plant.real_time_factor={RTF}'], ros_env(d))
+                         '--set', f'diff_drive_plant.real_time_factor={RTF}'], graph_env(d))
     pub = probe.node.create_publisher(TwistStamped, '/diff_drive_controller/cmd_vel', 10)
     side, v, w = 2.0, 0.5, 0.5
     try:

@@ -8,8 +8,9 @@ import time
 
 import pytest
 
-from probe import Launched
-from support import reserve_domain_id, ros_env
+from support import reserve_domain_id
+
+from robolab_ros.launch.harness import Launched, graph_env
 
 
 def _alive(pid):
@@ -23,7 +24,7 @@ def _alive(pid):
 
 def test_sigterm_stops_every_process_within_5_s():
     d = reserve_domain_id()
-    launched = Launched(['manipulator', '--domain-id', str(d)], ros_env(d))
+    launched = Launched(['manipulator', '--domain-id', str(d)], graph_env(d))
     try:
         assert launched.wait_line('started joint_controller', 30), launched.output()
         pids = launched.pids()
@@ -47,7 +48,7 @@ def test_node_failing_validation_is_reported():
     # A joints list that the plant's URDF does not have: the plant stops at start with one
     # line naming the parameter; with --exit-on-failure the launcher stops the rest.
     launched = Launched(['manipulator', '--domain-id', str(d), '--exit-on-failure', '--set',
-                         'manipulator_plant.joints=[a, b, c, d, e, f, g]'], ros_env(d))
+                         'manipulator_plant.joints=[a, b, c, d, e, f, g]'], graph_env(d))
     try:
         code = launched.proc.wait(60)
         out = launched.output()
@@ -68,7 +69,7 @@ def test_record_closes_the_bag_however_the_run_ends(tmp_path, ending):
     args = ['manipulator', '--domain-id', str(d), '--record', str(bag)]
     if ending == 'duration':
         args += ['--duration', '8.0']
-    launched = Launched(args, ros_env(d))
+    launched = Launched(args, graph_env(d))
     try:
         if ending == 'sigterm':
             assert launched.wait_line('graph ready after', 90), \

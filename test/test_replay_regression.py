@@ -28,11 +28,11 @@ import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from probe import Probe
+from robolab_ros.launch.harness import Monitor, graph_env
 from robolab_ros.launch.graph import config_dir, load_config, params_file_text, \
     resolve_parameters
 from robolab_ros.launch.manipulator import GRAPH
-from support import reserve_domain_id, ros_env, start, stop, wait_for
+from support import reserve_domain_id, start, stop, wait_for
 
 BAG = os.path.join(os.path.dirname(__file__), '..', 'bags', 'manipulator')
 COMMANDS = '/forward_position_controller/commands'
@@ -77,28 +77,32 @@ def recorded_commands():
     return t[keep], c[keep]
 
 
-def replay(tmp_path, sets=()):
-    """Play the bag's plant outputs into a lone joint_controller; return its commands as
-    (tag, command) arrays."""
+def replay(tmp_path, sets=(), patch=None):
+    """Play the bag's plant outputs into a lone joint_controller (its code changed by the
+    Python statement ``patch`` first, if given); return its commands as (tag, command)
+    arrays."""
     config = load_config(os.path.join(config_dir(), 'manipulator.yaml'))
     params = resolve_parameters(GRAPH, config, list(sets))
     path = tmp_path / 'params.yaml'
     path.write_text(params_file_text({'joint_controller': params['joint_controller']}, True))
     d = reserve_domain_id()
-    probe = Probe(d)
+    probe = Monitor(d)
     tag, got = [None], []
     probe.node.create_subscription(JointState, '/joint_states',
                                    lambda m: tag.__setitem__(0, stamp(m)), 1000)
     probe.node.create_subscription(
         Float64MultiArray, COMMANDS,
         lambda m: tag[0] is not None and got.append((tag[0], np.array(m.data))), 1000)
-    ctrl = start(['python', '-m', 'robolab_ros.nodes.joint_controller', '--ros-args', '-r',
-                  '__node:=joint_controller', '--params-file', str(path)], ros_env(d))
+    run = ['-m', 'robolab_ros.nodes.joint_controller'] if patch is None else \
+        ['-c', f'{patch}; import sys; from robolab_ros.nodes.joint_controller import main; '
+               'sys.exit(main())', 'joint_controller']
+    ctrl = start(['python', *run, '--ros-args', '-r', '__node:=joint_controller',
+                  '--params-file', str(path)], graph_env(d))
     player = None
     try:
         assert wait_for(lambda: probe.node.count_subscribers('/joint_states') > 0, 60)
         player = start(['python', '-m', 'robolab_ros.bag', 'play', BAG, '--topics', *REPLAYED],
-                       ros_env(d))
+                       graph_env(d))
         player.wait(180)
         assert player.returncode == 0, stop(player)[1]
         wait_for(lambda: False, 0.5)  # the last commands in flight
@@ -146,8 +150,17 @@ def test_replayed_joint_controller_reproduces_the_recorded_commands(recorded, tm
 
 def test_a_changed_controller_is_caught(recorded, tmp_path):
     t_rec, c_rec = recorded
-    # A slower reference model (omega_n 10 -> 1 rad/s) lags the recorded commands.
-    t_new, c_new = replay(tmp_path, [('joint_controller', 'reference_omega_n', [1.0] * 7)])
+    # A changed controller: one whose reference model drops the trajectory's acceleration
+    # feedforward (a plausible regression), run in place of the real code. Under the
+    # trajectory's 2 rad/s^2 it lags by qdd / omega_n^2 = 20 mrad. (A parameter change is no
+    # test here: with the feedforward and the recorded states the position loop's command
+    # hardly depends on the gains -- kp 0.1 -> 5 moved it by 4e-6 rad, a 10x slower reference
+    # model by 0.7-3 mrad, the hand-over offset, with the load.)
+    patch = ('from robolab_ros.control import joint_control as jc; '
+             'advance = jc.ReferenceModel._advance; '
+             'jc.ReferenceModel._advance = lambda self, q, qd, qdd, dt: '
+             'advance(self, q, qd, 0.0 * qdd, dt)')
+    t_new, c_new = replay(tmp_path, patch=patch)
     dev, _ = compare(t_rec, c_rec, t_new, c_new)
     print(f'changed controller: deviation max {dev.max():.2e} rad vs tolerance {TOLERANCE:.0e}')
     assert dev.max() > 5 * TOLERANCE

@@ -13,17 +13,19 @@ ended cleanly.
 """
 
 import os
-import signal
-import subprocess
+import re
 import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from robolab_ros.launch.domains import reserve_domain_id
+from robolab_ros.launch.harness import (Launched, Monitor, drive, graph_env, reserve_domain_id,
+                                        stamp)
+from robolab_ros.vehicle.bicycle import RACECAR
 
 GOAL = [0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5]
+RACECAR_LR = RACECAR.lr   # rear axle -> CoG (config/vehicle.yaml)
 
 
 @dataclass
@@ -45,88 +47,68 @@ SCENARIOS = (
 )
 
 
-def _subscribed(node, topic, node_name):
-    """True when node ``node_name`` has a subscription on ``topic`` (graph discovery)."""
-    return any(i.node_name == node_name for i in node.get_subscriptions_info_by_topic(topic))
-
-
-def run_scenario(sc, log_dir, record=None):
-    import rclpy
-    from sensor_msgs.msg import JointState
-
-    from robolab_ros.nodes.runtime import make_executor
-    from robolab_ros.ros.topics import JOINT_TRAJECTORY, PLANNER_JOINT_PATH
-    from robolab_ros.robots import IIWA_JOINTS
-
-    domain = reserve_domain_id()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    slug = sc.name.replace(',', '').replace(' ', '_')
-    log_path = os.path.join(log_dir, f'demo_{slug}.log')
-    cmd = [sys.executable, '-m', 'robolab_ros.cli', 'launch', sc.graph, '--domain-id',
-           str(domain)]
-    for s in sc.sets:
-        cmd += ['--set', s]
-    cmd += ['--record', record] if record else []
-
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('demo_monitor', context=ctx)
-    states = []
-    node.create_subscription(JointState, '/joint_states',
-                             lambda m: states.append((time.monotonic(), m)), 100)
-    goal_pub = node.create_publisher(JointState, '/goal_joints', 10)
-    executor = make_executor(ctx)
-    executor.add_node(node)
-
-    def sim_now():
-        stamp = states[-1][1].header.stamp
-        return stamp.sec + stamp.nanosec * 1e-9
-
-    deadline = time.monotonic() + sc.timeout
-    with open(log_path, 'w') as log:
-        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)
-        t_goal = None
-        while proc.poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-            # The goal goes once the whole chain planner -> generator -> controller listens
-            # (start-up takes seconds on a loaded machine); the run ends sc.duration s of sim
-            # time after it.
-            # (by node name: a bag recorder subscribes to every topic too).
-            if t_goal is None and states and all(
-                    _subscribed(node, topic, name) for topic, name in (
-                        ('/goal_joints', 'manipulator_planner'),
-                        (PLANNER_JOINT_PATH, 'trajectory_generator'),
-                        (JOINT_TRAJECTORY, 'joint_controller'))):
-                goal = JointState(name=list(IIWA_JOINTS), position=[float(x) for x in sc.goal])
-                goal_pub.publish(goal)
-                t_goal = sim_now()
-            if t_goal is not None and sim_now() >= t_goal + sc.duration:
-                break
-        sent = t_goal is not None
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            code = proc.wait(15)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            code = proc.wait()
-    node.destroy_node()
-    ctx.try_shutdown()
-
-    if len(states) < 2:
+def evaluate_joint_goal(sc, timed_states, sent, code, log_path):
+    """Final joint error, publish rate (per s of sim time) and real-time factor of a run
+    from the recorded (wall time, JointState) pairs (pure)."""
+    if len(timed_states) < 2:
         return dict(name=sc.name, ok=False, note=f'no /joint_states received (see {log_path})')
-    wall = [w for w, _ in states]
-    sim = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in states]
-    q_final = np.array(states[-1][1].position)
-    err = np.abs(q_final - np.array(sc.goal))
+    wall = [w for w, _ in timed_states]
+    sim = [stamp(m) for _, m in timed_states]
+    err = np.abs(np.array(timed_states[-1][1].position) - np.array(sc.goal))
     rate = (len(sim) - 1) / (sim[-1] - sim[0])
     rtf = (sim[-1] - sim[0]) / (wall[-1] - wall[0])
     ok = code == 0 and sent and float(err.max()) < sc.tolerance
     return dict(name=sc.name, ok=ok, goal=sc.goal, max_err=float(err.max()), rate=rate,
                 rtf=rtf, sim_s=sim[-1] - sim[0], code=code, log=log_path)
+
+
+def _launch_args(graph, domain, sets, record):
+    args = [graph, '--domain-id', str(domain)]
+    for s in sets:
+        args += ['--set', s]
+    return args + (['--record', record] if record else [])
+
+
+def _log_path(log_dir, prefix, name):
+    return os.path.join(log_dir, f'{prefix}_{re.sub(r"[^A-Za-z0-9._-]+", "_", name)}.log')
+
+
+def run_scenario(sc, log_dir, record=None):
+    """A joint goal: sent once the chain planner -> generator -> controller listens (start-up
+    takes seconds on a loaded machine); the run ends sc.duration s of sim time after it."""
+    from sensor_msgs.msg import JointState
+
+    from robolab_ros.robots import IIWA_JOINTS
+    from robolab_ros.ros.topics import (GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY,
+                                        PLANNER_JOINT_PATH)
+
+    domain = reserve_domain_id()
+    log_path = _log_path(log_dir, 'demo', sc.name)
+    mon = Monitor(domain, 'demo_monitor')
+    mon.record(JointState, JOINT_STATES)
+    goal_pub = mon.publisher(JointState, GOAL_JOINTS)
+    chain = ((GOAL_JOINTS, 'manipulator_planner'), (PLANNER_JOINT_PATH, 'trajectory_generator'),
+             (JOINT_TRAJECTORY, 'joint_controller'))
+    sent = {}
+
+    def step():
+        states = mon.messages(JOINT_STATES)
+        if not states:
+            return False
+        now = stamp(states[-1])
+        if not sent and all(mon.subscribed(topic, name) for topic, name in chain):
+            goal_pub.publish(JointState(name=list(IIWA_JOINTS),
+                                        position=[float(x) for x in sc.goal]))
+            sent['t'] = now
+        return bool(sent) and now >= sent['t'] + sc.duration
+
+    launched = Launched(_launch_args(sc.graph, domain, sc.sets, record), graph_env(domain),
+                        log_path)
+    drive(launched, step, sc.timeout)
+    code = launched.stop()
+    timed = mon.timed(JOINT_STATES)
+    mon.close()
+    return evaluate_joint_goal(sc, timed, bool(sent), code, log_path)
 
 
 @dataclass
@@ -155,94 +137,22 @@ VEHICLE_SCENARIOS = (
 )
 
 
-def run_vehicle_scenario(sc, log_dir, record=None):
-    """Launch the vehicle graph, send the preset as /route once this monitor has discovered
-    the graph (so it sees the whole run), wait until the car has stopped at the end; return
-    the max CoG lateral error after the first second of motion, the final distance to the
-    path's end and the real-time factor."""
-    import math
-
-    import rclpy
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Odometry, Path
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+def evaluate_vehicle(sc, timed_odom, modes, plan, sent, code, log_path):
+    """Largest CoG lateral error against the plan after the first second of motion, final
+    distance of the CoG to the plan's end, real-time factor (pure)."""
     from scipy.spatial import cKDTree
-    from std_msgs.msg import String
 
-    from robolab_ros.nodes.runtime import make_executor
-    from robolab_ros.vehicle.planning import scenario_path
-
-    domain = reserve_domain_id()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               OPENBLAS_NUM_THREADS='1', PYTHONUNBUFFERED='1')
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    slug = sc.name.replace(',', '').replace(' ', '_')
-    log_path = os.path.join(log_dir, f'demo_vehicle_{slug}.log')
-    cmd = [sys.executable, '-m', 'robolab_ros.cli', 'launch', 'vehicle', '--domain-id',
-           str(domain), '--set', 'vehicle_planner.scenario=none',
-           '--set', 'vehicle_planner.use_route_headings=true',
-           '--set', f'vehicle_plant.real_time_factor={sc.rtf}']
-    for item in sc.sets:
-        cmd += ['--set', item]
-    cmd += ['--record', record] if record else []
-    path = scenario_path(sc.preset, **sc.preset_args)
-
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('demo_vehicle_monitor', context=ctx)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    odom, modes, plans = [], [], []
-    node.create_subscription(Odometry, '/odom', lambda m: odom.append((time.monotonic(), m)),
-                             100)
-    node.create_subscription(String, '/vehicle_lateral_controller/mode',
-                             lambda m: modes.append(m.data), 100)
-    node.create_subscription(Path, '/plan', plans.append, latched)
-    route_pub = node.create_publisher(Path, '/route', latched)
-    executor = make_executor(ctx)
-    executor.add_node(node)
-    sent = False
-    deadline = time.monotonic() + sc.timeout
-    with open(log_path, 'w') as log:
-        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)
-        t_ready = None
-        while proc.poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-            ready = (len(odom) > 5 and route_pub.get_subscription_count() > 0 and
-                     node.count_publishers('/vehicle_lateral_controller/mode') > 0)
-            if not sent and ready:
-                t_ready = t_ready or time.monotonic()
-                if time.monotonic() - t_ready > 0.5:     # let the writers match us too
-                    odom.clear()
-                    route_pub.publish(_route_msg(path, PoseStamped, Path))
-                    sent = True
-            if sent and modes and modes[-1] == 'stopped' and odom and \
-                    abs(odom[-1][1].twist.twist.linear.x) < 0.005:
-                break
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            code = proc.wait(15)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, 9)
-            code = proc.wait()
-    node.destroy_node()
-    ctx.try_shutdown()
-
-    if not sent or len(odom) < 10 or not plans:
+    from robolab_ros.ros import conversions
+    if not sent or len(timed_odom) < 10 or plan is None:
         return dict(name=sc.name, ok=False, note=f'no run recorded (see {log_path})')
-    wall = np.array([w for w, _ in odom])
-    t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in odom])
-    u = np.array([m.twist.twist.linear.x for _, m in odom])
-    q = [m.pose.pose.orientation for _, m in odom]
-    psi = np.array([math.atan2(2 * (o.w * o.z + o.x * o.y), 1 - 2 * (o.y ** 2 + o.z ** 2))
-                    for o in q])
-    lr = 0.155   # rear axle -> CoG of the racecar (config/vehicle.yaml)
-    cog = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for _, m in odom]) + \
-        lr * np.c_[np.cos(psi), np.sin(psi)]
-    px = np.array([p.pose.position.x for p in plans[-1].poses])
-    py = np.array([p.pose.position.y for p in plans[-1].poses])
+    wall = np.array([w for w, _ in timed_odom])
+    odom = [m for _, m in timed_odom]
+    t = np.array([stamp(m) for m in odom])
+    u = np.array([m.twist.twist.linear.x for m in odom])
+    psi = np.array([conversions.yaw(m.pose.pose.orientation) for m in odom])
+    cog = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for m in odom]) + \
+        RACECAR_LR * np.c_[np.cos(psi), np.sin(psi)]
+    px, py, _ = conversions.path_arrays(plan)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(px), np.diff(py)))])
     sd = np.linspace(0.0, s[-1], int(s[-1] / 0.002) + 1)
     err = cKDTree(np.c_[np.interp(sd, s, px), np.interp(sd, s, py)]).query(cog)[0]
@@ -252,25 +162,63 @@ def run_vehicle_scenario(sc, log_dir, record=None):
     t0 = t[moving[0]]
     max_err = float(err[t > t0 + 1.0].max())
     to_end = float(np.hypot(cog[-1, 0] - px[-1], cog[-1, 1] - py[-1]))
-    rtf = (t[-1] - t[moving[0]]) / (wall[-1] - wall[moving[0]])
+    rtf = (t[-1] - t0) / (wall[-1] - wall[moving[0]])
     ok = code == 0 and max_err < sc.tolerance and to_end < 0.1 and modes[-1] == 'stopped'
     return dict(name=sc.name, ok=ok, max_err=max_err, to_end=to_end, rtf=rtf,
                 sim_s=t[-1] - t0, code=code, log=log_path,
                 modes='/'.join(m for i, m in enumerate(modes) if i == 0 or m != modes[i - 1]))
 
 
-def _route_msg(path, PoseStamped, Path, step=0.25):
-    import math
-    msg = Path()
-    msg.header.frame_id = 'odom'
-    for s in np.linspace(0.0, path.length, max(int(round(path.length / step)), 1) + 1):
-        x, y, h, _ = path.sample(s)
-        ps = PoseStamped()
-        ps.header.frame_id = 'odom'
-        ps.pose.position.x, ps.pose.position.y = float(x), float(y)
-        ps.pose.orientation.z, ps.pose.orientation.w = math.sin(h / 2), math.cos(h / 2)
-        msg.poses.append(ps)
-    return msg
+def run_vehicle_scenario(sc, log_dir, record=None):
+    """Send the preset path as /route once the monitor has discovered the graph (so it sees
+    the whole run); the run ends when the car has stopped at the end."""
+    from nav_msgs.msg import Odometry, Path
+    from std_msgs.msg import String
+
+    from robolab_ros.ros import conversions
+    from robolab_ros.ros.qos import PLAN_QOS
+    from robolab_ros.ros.topics import LATERAL_MODE, ODOM, PLAN, ROUTE
+    from robolab_ros.vehicle.planning import scenario_path
+
+    domain = reserve_domain_id()
+    log_path = _log_path(log_dir, 'demo_vehicle', sc.name)
+    path = scenario_path(sc.preset, **sc.preset_args)
+    s = np.linspace(0.0, path.length, max(int(round(path.length / 0.25)), 1) + 1)
+    x, y, h = np.array([path.sample(si)[:3] for si in s]).T
+    route = conversions.path_msg(x, y, h, 'odom', conversions.time_msg(0.0))
+    mon = Monitor(domain, 'demo_vehicle_monitor')
+    mon.record(Odometry, ODOM)
+    mon.record(String, LATERAL_MODE)
+    mon.record(Path, PLAN, qos=PLAN_QOS)
+    route_pub = mon.publisher(Path, ROUTE, qos=PLAN_QOS)
+    sent = {}
+
+    def step():
+        odom = mon.messages(ODOM)
+        modes = mon.messages(LATERAL_MODE)
+        if 't' not in sent:
+            if len(odom) > 5 and route_pub.get_subscription_count() > 0 and \
+                    mon.node.count_publishers(LATERAL_MODE) > 0:
+                sent.setdefault('ready', time.monotonic())
+                if time.monotonic() - sent['ready'] > 0.5:     # let the writers match us too
+                    mon.clear(ODOM)
+                    route_pub.publish(route)
+                    sent['t'] = time.monotonic()
+            return False
+        return bool(modes and modes[-1].data == 'stopped' and odom and
+                    abs(odom[-1].twist.twist.linear.x) < 0.005)
+
+    sets = ('vehicle_planner.scenario=none', 'vehicle_planner.use_route_headings=true',
+            f'vehicle_plant.real_time_factor={sc.rtf}') + tuple(sc.sets)
+    launched = Launched(_launch_args('vehicle', domain, sets, record), graph_env(domain),
+                        log_path)
+    drive(launched, step, sc.timeout)
+    code = launched.stop()
+    timed, modes = mon.timed(ODOM), [m.data for m in mon.messages(LATERAL_MODE)]
+    plans = mon.messages(PLAN)
+    mon.close()
+    return evaluate_vehicle(sc, timed, modes, plans[-1] if plans else None, 't' in sent, code,
+                            log_path)
 
 
 def print_vehicle_summary(results):
@@ -321,7 +269,7 @@ def main(argv=None):
         print(f'running: {sc.name} (vehicle, until it stops) ...', flush=True)
         record = _bag_dir(args.bags, 'vehicle') if i == 0 else None
         vehicle_results.append(run_vehicle_scenario(sc, log_dir, record))
-    from robolab_ros.launch import demo_endpoint     # the endpoint modes (issue 6)
+    from robolab_ros.launch import demo_endpoint     # the endpoint modes
     endpoint_results = []
     for sc in ([] if args.sample_bags else demo_endpoint.ENDPOINT_SCENARIOS):
         print(f'running: {sc.name} (endpoint, {sc.duration} s of sim time) ...', flush=True)
