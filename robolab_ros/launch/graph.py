@@ -25,10 +25,16 @@ class LaunchError(InputError):
 
 @dataclass(frozen=True)
 class GraphNode:
-    """One node of a graph: its registry name and whether it is a plant (sim stand-in)."""
+    """One node of a graph: its registry name, whether it is a plant (sim stand-in), and
+    whether it follows ``/clock`` when the graph runs on sim time. ``clock=False`` is for a
+    node that takes every time from the stamps of the messages it acts on (INTERFACES.md
+    "/clock") and times nothing on the ROS clock: it gets ``use_sim_time: false`` and so no
+    /clock subscription (in rclpy each /clock message is a Python callback, ~3 % of a core
+    per node at 100 Hz here)."""
 
     name: str
     plant: bool = False
+    clock: bool = True
 
 
 @dataclass(frozen=True)
@@ -159,8 +165,10 @@ def resolve_parameters(graph, config, sets=(), tables=None):
     return merged
 
 
-def params_file_text(resolved, use_sim_time):
-    """The ROS 2 parameters file handed to the node processes."""
-    doc = {node: {'ros__parameters': dict(params, use_sim_time=bool(use_sim_time))}
+def params_file_text(resolved, use_sim_time, without_clock=()):
+    """The ROS 2 parameters file handed to the node processes; the nodes named in
+    ``without_clock`` get ``use_sim_time: false`` (see :class:`GraphNode`)."""
+    doc = {node: {'ros__parameters': dict(params, use_sim_time=bool(use_sim_time)
+                                          and node not in without_clock)}
            for node, params in resolved.items()}
     return yaml.safe_dump(doc, sort_keys=False)

@@ -27,10 +27,12 @@ from robolab_ros.launch.graph import (LaunchError, config_dir, load_config, node
                                       parameter_table, params_file_text, parse_set,
                                       resolve_parameters)
 from robolab_ros.ros.diagnostics import summary_line
+from robolab_ros.ros.topics import JOINT_STATES
 
 STOP_SIGINT_WAIT_S = 2.5
 STOP_SIGTERM_WAIT_S = 1.5
 RECORDER_READY_TIMEOUT_S = 20.0
+DRIVER_READY_TIMEOUT_S = 20.0   # --plant none: wall s to wait for the driver and the nodes
 RECORDER_NODE_PREFIX = 'robolab_bag_recorder_'   # robolab_ros/bag/recorder.py: + its pid
 
 
@@ -96,17 +98,20 @@ class Launcher:
         self.params_path = os.path.join(self.tmp, 'params.yaml')
         with open(self.params_path, 'w') as f:
             f.write(params_file_text({n.name: self.params[n.name] for n in self.nodes},
-                                     self.use_sim_time))
+                                     self.use_sim_time,
+                                     without_clock=[n.name for n in self.nodes if not n.clock]))
 
     def _set_ready_subscribers(self):
         """The plant's ``ready_subscribers``: the graph's state subscribers that this launch
         starts, and the recorder (unless the config or ``--set`` gives the list)."""
+        self.ready_names = []
         if self.graph.ready is None:
             return
         selected = {n.name for n in self.nodes}
         names = [n for n in self.graph.ready(self.params) if n in selected]
         if self.args.record:
             names.append(RECORDER_NODE_PREFIX + '*')
+        self.ready_names = names
         for plant in (n for n in self.nodes if n.plant):
             if 'ready_subscribers' in parameter_table(plant.name):
                 self.params[plant.name].setdefault('ready_subscribers', names or [''])
@@ -183,10 +188,27 @@ class Launcher:
                               from_zero=self.args.plant == 'sim')
         failed = False
         code = 0
+        # --plant none: nobody holds a driver's clock, so the launcher watches the start the
+        # same way the plant would (INTERFACES.md "Start of a graph") and --duration counts
+        # from the moment the graph is ready
+        waiting = self.args.plant == 'none' and bool(self.ready_names)
+        t_wait = time.monotonic()
         try:
             self.start()
             while self._stop_reason is None:
                 clock.spin(0.05)
+                if waiting:
+                    missing = clock.missing(JOINT_STATES, self.ready_names)
+                    if not missing:
+                        self.say(f'graph ready after {time.monotonic() - t_wait:.2f} s: '
+                                 f'{JOINT_STATES} has a publisher and every node listens')
+                        clock.restart()
+                        waiting = False
+                    elif time.monotonic() - t_wait > DRIVER_READY_TIMEOUT_S:
+                        self.say(f'graph not ready after {DRIVER_READY_TIMEOUT_S:.0f} s: '
+                                 f'{"; ".join(missing)}; going on anyway')
+                        clock.restart()
+                        waiting = False
                 for p in self.procs:
                     rc = p.popen.poll()
                     if rc is not None and not p.reported:
@@ -198,7 +220,8 @@ class Launcher:
                             self._stop_reason = 'failure'
                 if all(p.reported for p in self.procs):
                     self._stop_reason = self._stop_reason or 'all exited'
-                if self.args.duration and clock.elapsed() >= self.args.duration:
+                if self.args.duration and not waiting and \
+                        clock.elapsed() >= self.args.duration:
                     self._stop_reason = self._stop_reason or 'duration'
             self.say(f'stopping ({self._stop_reason})')
             clock.spin(0.0)
@@ -271,6 +294,28 @@ class _GraphMonitor:
             self.executor.spin_once(timeout_sec=max(0.0, deadline - time.monotonic()))
             if time.monotonic() >= deadline:
                 return
+
+    def missing(self, topic, names):
+        """What keeps ``topic`` from being ready: no publisher, or the ``names`` (a
+        trailing '*' is a prefix; a node's hidden ``_NAME_latest`` helper counts for it)
+        with no subscription on it."""
+        out = [] if self.node.count_publishers(topic) else [f'no {topic} publisher (is the '
+                                                            'driver running?)']
+        present = [i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)]
+        present += [n[1:-len('_latest')] for n in present
+                    if n.startswith('_') and n.endswith('_latest')]
+        absent = [n for n in names
+                  if not any(p == n or (n.endswith('*') and p.startswith(n[:-1]))
+                             for p in present)]
+        if absent:
+            out.append(f'no {topic} subscription from {absent}')
+        return out
+
+    def restart(self):
+        """Count graph time from now (wall time; sim time counts from the next /clock)."""
+        self.t0_wall = time.monotonic()
+        if self.use_sim_time:
+            self.first = self.last
 
     def elapsed(self):
         if not self.use_sim_time:

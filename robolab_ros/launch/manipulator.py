@@ -37,10 +37,11 @@ TOPICS = {
 
 GRAPH = Graph('manipulator', ready=ready, topics=TOPICS, nodes=(
     GraphNode('manipulator_plant', plant=True),
-    GraphNode('manipulator_planner'),
-    GraphNode('trajectory_generator'),
-    GraphNode('joint_controller'),
-    GraphNode('endpoint_controller'),
+    # these take their time from the stamps of /joint_states and the goals: no /clock
+    GraphNode('manipulator_planner', clock=False),
+    GraphNode('trajectory_generator', clock=False),
+    GraphNode('joint_controller', clock=False),
+    GraphNode('endpoint_controller', clock=False),
 ))
 
 

@@ -1,7 +1,7 @@
 """vehicle_lateral_controller: steers the vehicle along ``/plan`` (L10 10.2, 10.4).
 
 At ``control_rate`` (a timer on the node clock: sim time in a simulated graph) it projects
-the vehicle onto ``/plan`` with :class:`~robolab_ros.vehicle.lateral.PathTracker` (a nearest-
+the vehicle onto ``/plan`` with :class:`~robolab_ros.vehicle.path.PathTracker` (a nearest-
 point search that never jumps backwards and handles the path's end), runs the law chosen by
 ``law`` and publishes the ``/bicycle_steering_controller/reference`` (TwistStamped:
 ``linear.x`` speed, ``angular.z`` = u tan(delta) / L) and its diagnostics.
