@@ -376,7 +376,7 @@ def _graph_rate(sets, seconds):
     from sensor_msgs.msg import JointState
 
     from robolab_ros.launch.domains import reserve_domain_id
-    from robolab_ros.nodes.runtime import make_executor
+    from robolab_ros.ros.runtime import make_executor
 
     here = os.path.dirname(os.path.abspath(__file__))
     sys.path.insert(0, os.path.join(here, '..', 'test'))

@@ -63,7 +63,7 @@ def latency(seconds=8.0):
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from robolab_ros.nodes.runtime import make_executor
+    from robolab_ros.ros.runtime import make_executor
     from sim_nodes.manipulator_plant import ManipulatorPlant
 
     d = reserve_domain_id()

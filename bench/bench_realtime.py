@@ -28,7 +28,7 @@ from robolab_ros.launch.harness import (Launched, Monitor, graph_env, reserve_do
                                         stop_process)
 
 WARMUP_S = 8.0
-WINDOW_S = 10.0
+WINDOW_S = 30.0
 TICK = os.sysconf('SC_CLK_TCK')
 
 CONFIGS = (
@@ -36,11 +36,15 @@ CONFIGS = (
     ('joint mode idle, real time', ()),
     ('joint mode idle, real time, thread_priority 0',
      ('/**.thread_priority=0',)),
-    ('endpoint torque §3.5, full dynamics, real time',
+    ('joint mode idle, effort interface', ('/**.command_interface=effort',)),
+    ('endpoint position §3.4, velocity interface',
+     ('/**.mode=endpoint_position', '/**.command_interface=velocity')),
+    ('endpoint torque §3.5, full dynamics',
      ('/**.mode=endpoint_position', '/**.command_interface=effort',
       'endpoint_controller.dynamics=full')),
-    ('endpoint force §3.6, real time',
-     ('/**.mode=endpoint_force', '/**.command_interface=effort')),
+    ('endpoint force §3.6, effort', ('/**.mode=endpoint_force', '/**.command_interface=effort')),
+    ('endpoint force §3.7, velocity interface',
+     ('/**.mode=endpoint_force', '/**.command_interface=velocity')),
 )
 
 

@@ -10,7 +10,7 @@ import time
 import rclpy
 from sensor_msgs.msg import JointState
 
-from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.runtime import run_node
 
 
 def main():

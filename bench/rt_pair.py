@@ -15,7 +15,7 @@ import rclpy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from robolab_ros.nodes.runtime import make_executor
+from robolab_ros.ros.runtime import make_executor
 
 NAMES = [f'lbr_iiwa_joint_{i}' for i in range(1, 8)]
 

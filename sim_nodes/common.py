@@ -2,7 +2,7 @@
 
 import pybullet
 
-from robolab_ros.nodes.runtime import make_executor, running
+from robolab_ros.ros.runtime import make_executor, running
 
 
 class Bound:

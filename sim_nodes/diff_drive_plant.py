@@ -33,8 +33,8 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from robolab_ros.nodes.params import ParameterError
-from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.params import ParameterError
+from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros.topics import (DIFF_DRIVE_CMD_VEL, GROUND_TRUTH_ODOM, ODOM,
                                     VEHICLE_JOINT_STATES)
 from robolab_ros.vehicle.wheels import DiffDriveOdometry, diff_drive_inverse

@@ -70,8 +70,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from robolab_ros.nodes.params import ParameterError, declare_all
-from robolab_ros.nodes.runtime import run_node, running
+from robolab_ros.ros.params import ParameterError, declare_all
+from robolab_ros.ros.runtime import run_node, running
 from robolab_ros.robots import resolve_urdf
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.qos import CLOCK_QOS

@@ -2,7 +2,7 @@
 ``--set`` names and values without loading the physics engine (importing pybullet prints a
 banner and takes time)."""
 
-from robolab_ros.nodes.params import Param, finite_list, non_negative, one_of, positive, priority
+from robolab_ros.ros.params import Param, finite_list, non_negative, one_of, positive, priority
 from robolab_ros.robots import IIWA_JOINTS, IIWA_READY
 
 

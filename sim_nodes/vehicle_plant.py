@@ -49,8 +49,8 @@ from std_msgs.msg import Bool
 
 from robolab_ros import rotations
 from robolab_ros.errors import InputError
-from robolab_ros.nodes.params import ParameterError, declare_all
-from robolab_ros.nodes.runtime import run_node, running
+from robolab_ros.ros.params import ParameterError, declare_all
+from robolab_ros.ros.runtime import run_node, running
 from sim_nodes.common import Bound, spin_plant
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, NodeDiagnostics

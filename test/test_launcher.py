@@ -9,7 +9,7 @@ import yaml
 from robolab_ros.launch.graph import (Graph, GraphNode, LaunchError, load_config,
                                       params_file_text, parse_set, resolve_parameters)
 from robolab_ros.launch.manipulator import GRAPH as MANIPULATOR
-from robolab_ros.nodes.params import Param, ParameterError, coerce, one_of, positive, validate
+from robolab_ros.ros.params import Param, ParameterError, coerce, one_of, positive, validate
 
 TABLES = {
     'plant': {'rate': Param(500.0, 'Hz', positive), 'mode': Param('a', 'm', one_of('a', 'b')),

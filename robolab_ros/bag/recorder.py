@@ -1,7 +1,7 @@
 """``bag record``: raw subscriptions written to a rosbag2 bag as the messages arrive.
 
 The recorder is one rclpy node spun by the project's spin helper
-(:func:`robolab_ros.nodes.runtime.spin`). Every ~0.5 s (steady clock) it lists the graph's
+(:func:`robolab_ros.ros.runtime.spin`). Every ~0.5 s (steady clock) it lists the graph's
 topics and subscribes to each selected topic that has a publisher, with the QoS that matches
 all of its publishers (:func:`robolab_ros.bag.qos.adapt_request_to_offers`); the publishers'
 profiles go into ``offered_qos_profiles``. Subscriptions are raw (``raw=True``): the callback
@@ -225,7 +225,7 @@ def record(options, out=None):
     from rclpy.signals import SignalHandlerOptions
 
     from robolab_ros.bag.recorder_node import RecorderNode
-    from robolab_ros.nodes.runtime import spin
+    from robolab_ros.ros.runtime import spin
 
     from robolab_ros.dds import apply_profile
 

@@ -15,7 +15,7 @@ from typing import Callable, Optional
 import yaml
 
 from robolab_ros.errors import InputError
-from robolab_ros.nodes.params import ParameterError, validate
+from robolab_ros.ros.params import ParameterError, validate
 from robolab_ros.nodes.registry import NODES, PARAMETER_TABLES
 
 

@@ -82,7 +82,7 @@ class Monitor:
     def __init__(self, domain_id, name='graph_monitor', discovery_range='LOCALHOST'):
         import rclpy
 
-        from robolab_ros.nodes.runtime import make_executor
+        from robolab_ros.ros.runtime import make_executor
         from robolab_ros.dds import apply_profile
         # the participant reads the discovery range and the DDS profile from this process's
         # environment: without the profile it would announce itself every 3 s only

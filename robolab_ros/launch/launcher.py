@@ -258,7 +258,7 @@ class _GraphMonitor:
         from diagnostic_msgs.msg import DiagnosticArray
         from rosgraph_msgs.msg import Clock
 
-        from robolab_ros.nodes.runtime import make_executor
+        from robolab_ros.ros.runtime import make_executor
         from robolab_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS
         from robolab_ros.ros.topics import CLOCK, DIAGNOSTICS
 

@@ -51,9 +51,9 @@ from robolab_ros.errors import InputError
 from robolab_ros.manipulator.inverses import DLSParams
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.ros.joint_states import JointStateReader
-from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
+from robolab_ros.ros.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive, priority)
-from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.runtime import run_node
 from robolab_ros.robots import (IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_READY, IIWA_TIP_FRAME,
                                 resolve_urdf)
 from robolab_ros.ros import conversions

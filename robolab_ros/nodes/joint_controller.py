@@ -35,11 +35,11 @@ from robolab_ros.control.joint_control import (EFFORT_LAWS, INTERFACES, JointCon
                                                predicted_step_metrics)
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.nodes.params import (Param, ParameterError, declare_all, finite_list,
+from robolab_ros.ros.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive, priority)
 from robolab_ros.ros.conversions import seconds
 from robolab_ros.ros.joint_states import JointStateReader
-from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
 from robolab_ros.ros.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY
 from robolab_ros.robots import IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf

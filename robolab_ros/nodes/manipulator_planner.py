@@ -30,9 +30,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.nodes.params import Param, declare_all, finite_list, non_negative, positive
+from robolab_ros.ros.params import Param, declare_all, finite_list, non_negative, positive
 from robolab_ros.ros.joint_states import JointStateReader
-from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.latest import LatestMessage

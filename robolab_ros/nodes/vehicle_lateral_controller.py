@@ -45,8 +45,8 @@ from std_msgs.msg import (Bool, Float64MultiArray, MultiArrayDimension, MultiArr
                           String)
 
 from robolab_ros.errors import InputError
-from robolab_ros.nodes.params import Param, declare_all, non_negative, one_of, positive
-from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.params import Param, declare_all, non_negative, one_of, positive
+from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.qos import PLAN_QOS

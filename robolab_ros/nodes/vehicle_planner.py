@@ -25,9 +25,9 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 
 from robolab_ros.errors import InputError
-from robolab_ros.nodes.params import (Param, declare_all, finite_list, non_negative, one_of,
+from robolab_ros.ros.params import (Param, declare_all, finite_list, non_negative, one_of,
                                       positive)
-from robolab_ros.nodes.runtime import run_node
+from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import NodeDiagnostics
 from robolab_ros.ros.qos import PLAN_QOS

@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from robolab_ros.nodes.runtime import spin
+from robolab_ros.ros.runtime import spin
 
 
 def main():
