@@ -28,7 +28,7 @@ MANIPULATOR_PLANT = {
     'command_interface': Param('position', 'which command topic the plant obeys',
                                one_of('position', 'velocity', 'effort')),
     'command_timeout': Param(0.5, 's of sim time without a valid command before holding',
-                             positive),
+                             positive, live=True),
     'ready_subscribers': Param([''], 'start of the graph: sim time stays at 0 and no physics '
                                'steps until each of these nodes subscribes to /joint_states '
                                "(a name ending in '*' is a prefix); [''] = start at once",

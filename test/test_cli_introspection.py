@@ -201,16 +201,24 @@ def test_param_list_get_set_dump_load(graph, tmp_path):
         'Double value is: 0.5\n'
     assert run('param', 'get', 'manipulator_plant', 'command_interface').stdout == \
         'String value is: position\n'
-    # the nodes read their parameters at start only: the node's reason is printed
-    rejected = run('param', 'set', 'manipulator_plant', 'command_timeout', '0.3')
+    # a structural parameter is read at start only: the node's reason is printed
+    rejected = run('param', 'set', 'manipulator_plant', 'command_interface', 'effort')
     assert rejected.returncode == 2
     assert rejected.stderr.startswith('Setting parameter failed: ') and \
         'read at start only' in rejected.stderr, rejected.stderr
+    # command_timeout is live: set, refused when invalid (the old value kept), set back
+    changed = run('param', 'set', 'manipulator_plant', 'command_timeout', '0.3')
+    assert changed.returncode == 0 and changed.stdout == 'Set parameter successful\n', \
+        changed.stderr
+    invalid = run('param', 'set', 'manipulator_plant', 'command_timeout', '-1.0')
+    assert invalid.returncode == 2 and "'command_timeout' = -1.0 is invalid; allowed: a " \
+        'finite number > 0' in invalid.stderr, invalid.stderr
     wrong_type = run('param', 'set', 'manipulator_plant', 'command_timeout', 'abc')
     assert wrong_type.returncode == 2 and 'DOUBLE' in wrong_type.stderr and \
         'STRING' in wrong_type.stderr, wrong_type.stderr
     assert run('param', 'get', 'manipulator_plant', 'command_timeout').stdout == \
-        'Double value is: 0.5\n'
+        'Double value is: 0.3\n'
+    assert run('param', 'set', 'manipulator_plant', 'command_timeout', '0.5').returncode == 0
     # dump: a ROS 2 parameters file that robolab launch --config accepts
     path = tmp_path / 'plant.yaml'
     dumped = run('param', 'dump', 'manipulator_plant', '--output', str(path))
@@ -229,9 +237,10 @@ def test_param_list_get_set_dump_load(graph, tmp_path):
                     '    hold_kp: 50.0\n')
     loaded = run('param', 'load', 'manipulator_plant', str(path))
     assert loaded.returncode == 2
+    assert loaded.stdout.splitlines() == ['Set parameter command_timeout successful']
     assert loaded.stderr.splitlines() == [
-        "Set parameter command_timeout failed: parameter 'command_timeout' is read at start "
-        "only", "Set parameter hold_kp failed: parameter 'hold_kp' is read at start only"]
+        "Set parameter hold_kp failed: parameter 'hold_kp' is read at start only (a "
+        'structural parameter: restart the node to change it)']
 
 
 def test_doctor_reports_every_check_and_the_discovery_time(graph):

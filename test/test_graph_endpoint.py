@@ -12,6 +12,8 @@ diagnostics.
 """
 
 import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -444,6 +446,68 @@ def test_impedance_deflects_by_force_over_stiffness_and_returns(graph):
     assert deflection[1] == pytest.approx(F / K, rel=0.2)
     assert abs(deflection[0]) < 0.2 * F / K and abs(deflection[2]) < 0.2 * F / K
     assert back < 0.1 * F / K
+    assert code == 0, out[-2000:]
+
+
+def _param(g, *args):
+    """``robolab param ARGS`` against the graph, as a user types it."""
+    return subprocess.run([sys.executable, '-m', 'robolab_ros.cli', 'param', *args],
+                          env=graph_env(g.domain), capture_output=True, text=True, timeout=60)
+
+
+def _deflection(g, F, duration=2.0):
+    """y deflection (m) of the endpoint over the last 0.5 s of a push of F N along y."""
+    _, q, _, _ = g.states()
+    x0 = endpoint_path(q[-1:])[0]
+    _, t_last = g.push([0.0, F, 0.0], duration)
+    _, q, _, _ = g.states(t_last - 0.5, t_last)
+    return (endpoint_path(q).mean(axis=0) - x0)[1]
+
+
+def test_live_stiffness_softer_deflects_more_bad_and_structural_values_refused(graph):
+    """Live tuning (ros/params.py) over DDS with the real CLI: the impedance stiffness
+    lowered while the arm runs deflects it more under the same push, the change does not
+    step the torque command, an invalid value and a structural parameter are refused with
+    the node's reason and the run goes on with the value set before."""
+    F, K1, K2 = 10.0, 1000.0, 400.0
+    soft = f'[{K2}, {K2}, {K2}, 5.0, 5.0, 5.0]'
+    g = graph('/**.mode=endpoint_position', '/**.command_interface=effort',
+              'manipulator_plant.external_wrench_timeout=0.5')
+    g.wait_sim(0.5)
+    d1 = _deflection(g, F)
+    g.wait_sim(2.0)                  # released 0.5 s after the last push message; settled
+    t0 = g.now()
+    done = _param(g, 'set', 'endpoint_controller', 'stiffness', soft)
+    t1 = g.now()
+    bad = _param(g, 'set', 'endpoint_controller', 'stiffness',
+                 f'[{K2}, -1.0, {K2}, 5.0, 5.0, 5.0]')
+    short = _param(g, 'set', 'endpoint_controller', 'damping', '[60.0, 60.0]')
+    structural = _param(g, 'set', 'endpoint_controller', 'command_interface', 'velocity')
+    kept = _param(g, 'get', 'endpoint_controller', 'stiffness')
+    g.wait_sim(0.5)
+    d2 = _deflection(g, F)
+    g.wait_sim(0.5)
+    code, out = g.stop()
+    # the torque command around the change against the same span at rest before it
+    t, _, _, tau = g.states(t0 - 1.0, t1 + 0.5)
+    step = np.abs(np.diff(tau, axis=0)).max()
+    rest = np.abs(np.diff(tau[t < t0], axis=0)).max()
+    print(f'live stiffness: deflection {d1 * 1e3:.2f} mm at K = {K1}, {d2 * 1e3:.2f} mm at '
+          f'K = {K2} (F/K: {F / K1 * 1e3:.1f}, {F / K2 * 1e3:.1f} mm); largest torque change '
+          f'per state across the change {step:.4f} N m, at rest {rest:.4f} N m; set took '
+          f'{t1 - t0:.2f} s of sim time')
+    assert done.returncode == 0 and done.stdout == 'Set parameter successful\n', done.stderr
+    assert bad.returncode == 2 and bad.stderr.startswith('Setting parameter failed: ') and \
+        "'stiffness'" in bad.stderr and 'finite numbers >= 0' in bad.stderr, bad.stderr
+    assert short.returncode == 2 and "'damping'" in short.stderr and \
+        '(got 2)' in short.stderr, short.stderr
+    assert structural.returncode == 2 and 'read at start only' in structural.stderr, \
+        structural.stderr
+    assert kept.stdout == f"Double values are: array('d', {[K2] * 3 + [5.0] * 3})\n", \
+        kept.stdout
+    assert d1 == pytest.approx(F / K1, rel=0.2)
+    assert d2 == pytest.approx(F / K2, rel=0.2)         # the new, not the refused, value
+    assert step < max(3.0 * rest, 0.05), 'the gain change stepped the torque command'
     assert code == 0, out[-2000:]
 
 

@@ -528,9 +528,43 @@ class EndpointController:
             raise DimensionError(f'posture has {params.posture.size} values; expected {n} '
                                  f'(joints {list(model.joint_names)})')
         self.model = model
-        self.params = params
         self.n = n
-        # what every tick uses, worked out once
+        self._configure(params)
+        lo, hi = model.lower, model.upper
+        span = hi - lo
+        # -dH/dq of joint_limit_cost, scaled so that the joint of the smallest range moves
+        # at unit gain: g_i = (qbar_i - q_i) (span_min / span_i)^2
+        self._mid = 0.5 * (lo + hi)
+        self._limit_weight = (span.min() / span) ** 2
+        self.reset()
+
+    def set_params(self, params):
+        """New gains and limits between ticks, the command state (the integrated position
+        command, the last velocity command) kept, so the next tick goes on from it.
+
+        ``params`` must keep the structure: mode, interface, force axes, dynamics,
+        null-space task and the number of joints. The position and velocity laws integrate
+        the command, so a gain change alters its rate, never its value; the torque laws
+        (impedance, direct force) have no integrator: their command changes by the gain
+        change times the present error (nothing at rest on the reference).
+        """
+        old = self.params
+        for name in ('mode', 'interface', 'dynamics', 'null_space_task'):
+            if getattr(params, name) != getattr(old, name):
+                raise InputError(f'{name} {getattr(params, name)!r}: a running controller '
+                                 f'keeps {getattr(old, name)!r}')
+        if not np.array_equal(params.force_axes, old.force_axes):
+            raise InputError(f'force_axes {params.force_axes.tolist()}: a running controller '
+                             f'keeps {old.force_axes.tolist()}')
+        if params.posture.shape != (self.n,):
+            raise DimensionError(f'posture has {params.posture.size} values; expected '
+                                 f'{self.n}')
+        self._configure(params)
+
+    def _configure(self, params):
+        """What every tick uses, worked out once per set of parameters."""
+        self.params = params
+        model = self.model
         law = params.law
         self._law = law
         self._force = law in (DIRECT_FORCE, FORCE_ADMITTANCE)
@@ -544,13 +578,6 @@ class EndpointController:
         self._vmax = params.max_joint_velocity.tolist()
         self._amax = params.max_joint_acceleration.tolist()
         self._lower, self._upper = model.lower.tolist(), model.upper.tolist()
-        lo, hi = model.lower, model.upper
-        span = hi - lo
-        # -dH/dq of joint_limit_cost, scaled so that the joint of the smallest range moves
-        # at unit gain: g_i = (qbar_i - q_i) (span_min / span_i)^2
-        self._mid = 0.5 * (lo + hi)
-        self._limit_weight = (span.min() / span) ** 2
-        self.reset()
 
     def reset(self):
         """Forget the integrated position command (re-initialised from the next q)."""

@@ -64,6 +64,27 @@ class EndpointLoop:
         self.wrench_reference = np.zeros(6)
         self._ft = None                    # (stamp s, frame, force (3,), torque (3,))
 
+    def set_params(self, params, wrench_timeout=None):
+        """Live tuning: new gains and limits (an :class:`EndpointControlParams` of the same
+        structure, see :meth:`EndpointController.set_params`) and optionally a new
+        ``wrench_timeout`` s, from the next tick on. Both controllers (the law's and the
+        stale-sensor hold) take them without losing their command state; the reference,
+        the trajectory and the sensor reading go on. Raises InputError (nothing changed)
+        when the controllers refuse them."""
+        hold = replace(params, mode='endpoint_position')
+        timeout = self.wrench_timeout if wrench_timeout is None else float(wrench_timeout)
+        if not timeout > 0:
+            raise InputError(f'wrench_timeout must be > 0 s; got {timeout}')
+        ctrl_old = self.ctrl.params
+        self.ctrl.set_params(params)
+        try:
+            self._hold_ctrl.set_params(hold)
+        except InputError:
+            self.ctrl.set_params(ctrl_old)
+            raise
+        self.params = params
+        self.wrench_timeout = timeout
+
     # -- inputs ----------------------------------------------------------------------------
     def start_trajectory(self, trajectory, t_start):
         """Follow ``trajectory`` (an EndpointTrajectory) from ``t_start`` s, or from the next

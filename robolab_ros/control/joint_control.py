@@ -147,13 +147,23 @@ class ReferenceModel:
     """
 
     def __init__(self, omega_n, zeta=1.0):
-        self.omega_n = check_finite('omega_n', omega_n).reshape(-1)
-        if np.any(self.omega_n < 0):
-            raise InputError(f'omega_n must be >= 0 rad/s; got {self.omega_n.tolist()}')
+        self.set_gains(omega_n, zeta)
+        self.reset()
+
+    def set_gains(self, omega_n, zeta=1.0):
+        """Change omega_n (rad/s, (n,)) and zeta between ticks, keeping the state (r, r_dot):
+        the reference stays continuous, only its acceleration from the next tick on
+        changes. A joint switched to omega_n = 0 jumps to its desired state."""
+        omega_n = check_finite('omega_n', omega_n).reshape(-1)
+        if np.any(omega_n < 0):
+            raise InputError(f'omega_n must be >= 0 rad/s; got {omega_n.tolist()}')
+        if getattr(self, 'omega_n', None) is not None and omega_n.shape != self.omega_n.shape:
+            raise DimensionError(f'omega_n has {omega_n.size} values; expected '
+                                 f'{self.omega_n.size}')
+        self.omega_n = omega_n
         self.kp, self.kd = second_order_gains(self.omega_n, zeta)
         self.on = self.omega_n > 0
         self._all_on = bool(self.on.all())
-        self.reset()
 
     def reset(self):
         """Forget the state: the next update starts on its desired state."""
@@ -210,16 +220,54 @@ class JointTrackingController:
         self._rnea = getattr(model, 'rnea', None)          # one call per effort tick
         self._zeros = np.zeros(self.n)
         self._shape = (self.n,)
+        self._flags(params)
+        self.reset()
+
+    def _flags(self, params):
         # terms that are zero for every joint are skipped (adding 0 changes nothing)
         self._integrate = bool(np.any(params.ki != 0))
         self._conditional = bool(np.isfinite(params.integrate_below))
         self._use_kd = bool(np.any(params.kd != 0))
-        self.reset()
 
     def reset(self):
         """Clear the integrator and the reference model."""
         self.integral = np.zeros(self.n)
+        self._last_errors = None          # (e, r_dot - qd) of the last PID tick
         self.reference.reset()
+
+    def set_params(self, params):
+        """New gains between ticks, bumpless where the law allows it; the state is kept.
+
+        The interface and the effort law stay (a new controller is a restart). PID
+        (position/velocity interfaces): the integral absorbs the change of the P and D
+        terms at the last tick's errors, I += (Kp_old - Kp_new) e + (Kd_old - Kd_new) e_dot,
+        so Kp e + I + Kd e_dot is continuous (control_toolbox's PID rescales its integral on a
+        gain change for the same reason); the integral is stored in output units, so a change
+        of Ki moves nothing. Where the new Ki is 0 there is no integrator to absorb the change
+        (an offset that never decays would be worse) and the command steps by the gain
+        change times the error, as it does for the effort laws (PD, no integrator). The
+        reference model keeps its state (r, r_dot): a new omega_n or zeta changes its
+        acceleration from the next tick on, not its position.
+
+        Parameters
+        ----------
+        params : JointControlParams
+            Same interface, effort law and number of joints.
+        """
+        old = self.params
+        if params.interface != old.interface or params.effort_law != old.effort_law:
+            raise InputError(f'interface/effort_law {params.interface!r}/'
+                             f'{params.effort_law!r}: a running controller keeps '
+                             f'{old.interface!r}/{old.effort_law!r}')
+        if params.n != self.n:
+            raise DimensionError(f'params have {params.n} joints; expected {self.n}')
+        self.reference.set_gains(params.reference_omega_n, params.reference_zeta)
+        if self._last_errors is not None:
+            e, e_dot = self._last_errors
+            delta = (old.kp - params.kp) * e + (old.kd - params.kd) * e_dot
+            self.integral = self.integral + np.where(params.ki != 0, delta, 0.0)
+        self.params = params
+        self._flags(params)
 
     def _vec(self, name, v):
         arr = np.asarray(v, dtype=float)
@@ -258,8 +306,10 @@ class JointTrackingController:
                     if self._conditional else e
                 self.integral = self.integral + p.ki * e_i * dt
             correction = p.kp * e + self.integral
+            e_dot = r_dot - qd            # kept for a bumpless gain change (set_params)
+            self._last_errors = (e, e_dot)
             if self._use_kd:
-                correction = correction + p.kd * (r_dot - qd)
+                correction = correction + p.kd * e_dot
             return (r if p.interface == 'position' else r_dot) + correction
         e = q_d - q
         e_dot = qd_d - qd

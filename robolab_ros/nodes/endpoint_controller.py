@@ -34,6 +34,7 @@ yet) turns the force axes into position axes holding the present pose, with a th
 warning, so a lost sensor never makes the arm push blindly.
 """
 
+import dataclasses
 import sys
 
 import numpy as np
@@ -58,6 +59,7 @@ from robolab_ros.robots import (IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_READY, IIWA_T
                                 resolve_urdf)
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
+from robolab_ros.ros.latest import LatestMessage
 from robolab_ros.ros.topics import (COMMAND_TOPICS, ENDPOINT_POSE, ENDPOINT_REFERENCE,
                                     ENDPOINT_TRAJECTORY, ENDPOINT_WRENCH, FORCE_TORQUE,
                                     JOINT_STATES, WRENCH_REFERENCE)
@@ -95,19 +97,19 @@ PARAMETERS = {
     'tip_frame': Param(IIWA_TIP_FRAME, 'endpoint link of the URDF'),
     'tool_offset': Param([0.0, 0.0, 0.0], 'endpoint in the tip frame, m', finite_list(3)),
     'kp': Param([10.0] * 6, 'Kp of (3.8)/(4.15) per axis x y z rx ry rz, 1/s',
-                _non_negative_list(6)),
+                _non_negative_list(6), live=True),
     'stiffness': Param([1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0],
-                       'impedance K (6.7), N/m and N m/rad', _non_negative_list(6)),
+                       'impedance K (6.7), N/m and N m/rad', _non_negative_list(6), live=True),
     'damping': Param([60.0, 60.0, 60.0, 0.1, 0.1, 0.1], 'impedance D (6.7), N s/m and '
-                     'N m s/rad', _non_negative_list(6)),
+                     'N m s/rad', _non_negative_list(6), live=True),
     'force_gain': Param([1.0] * 6, 'K_F of (3.13) (torque law), dimensionless',
-                        _non_negative_list(6)),
+                        _non_negative_list(6), live=True),
     'force_admittance': Param([0.002, 0.002, 0.002, 0.02, 0.02, 0.02],
                               'K_F of (3.16) (velocity law), m/(N s) and rad/(N m s)',
-                              _non_negative_list(6)),
+                              _non_negative_list(6), live=True),
     'force_damping': Param([60.0, 60.0, 60.0, 0.1, 0.1, 0.1],
                            'D_F on the force axes of (3.13), N s/m and N m s/rad',
-                           _non_negative_list(6)),
+                           _non_negative_list(6), live=True),
     'force_axes': Param([False, False, True, False, False, False],
                         'axes x y z rx ry rz (base frame) under force control; the others '
                         'follow the reference pose', _bools(6)),
@@ -115,62 +117,82 @@ PARAMETERS = {
                       "'full' (M qdd_r + C qd + G)", one_of(*DYNAMICS)),
     'null_space_task': Param('posture', 'secondary task of the redundant DoF: '
                              + ', '.join(NULL_SPACE_TASKS), one_of(*NULL_SPACE_TASKS)),
-    'null_space_gain': Param(1.0, 'k_N of the kinematic null space (5.1), 1/s', non_negative),
+    'null_space_gain': Param(1.0, 'k_N of the kinematic null space (5.1), 1/s', non_negative,
+                             live=True),
     'null_space_stiffness': Param(10.0, 'K_N of the dynamic null space (6.12), 1/s^2 (times '
-                                  'M)', non_negative),
+                                  'M)', non_negative, live=True),
     'null_space_damping': Param(5.0, 'D_N of the dynamic null space, 1/s (times M)',
-                                non_negative),
-    'posture': Param(list(IIWA_READY), "target of the 'posture' task, rad", finite_list()),
-    'max_joint_velocity': Param([1.5] * 7, 'joint speed limit, rad/s', finite_list()),
+                                non_negative, live=True),
+    'posture': Param(list(IIWA_READY), "target of the 'posture' task, rad", finite_list(),
+                     live=True),
+    'max_joint_velocity': Param([1.5] * 7, 'joint speed limit, rad/s', finite_list(), live=True),
     'max_joint_acceleration': Param([30.0] * 7, 'joint acceleration limit of the velocity '
-                                    'laws, rad/s^2', finite_list()),
-    'max_linear_speed': Param(0.5, 'commanded endpoint speed limit, m/s', positive),
-    'max_angular_speed': Param(1.0, 'commanded endpoint angular speed limit, rad/s', positive),
-    'max_force': Param(50.0, 'commanded endpoint force limit (torque laws), N', positive),
+                                    'laws, rad/s^2', finite_list(), live=True),
+    'max_linear_speed': Param(0.5, 'commanded endpoint speed limit, m/s', positive, live=True),
+    'max_angular_speed': Param(1.0, 'commanded endpoint angular speed limit, rad/s', positive,
+                               live=True),
+    'max_force': Param(50.0, 'commanded endpoint force limit (torque laws), N', positive,
+                       live=True),
     'max_torque': Param(2.0, 'commanded endpoint moment limit (torque laws), N m; the wrist '
                         '(0.001 kg m^2) chatters under larger moments near singularities',
-                        positive),
+                        positive, live=True),
     'max_command_lead': Param(0.02, 'position interface: command minus measured position '
-                              'limit, rad', positive),
+                              'limit, rad', positive, live=True),
     'speed_limit_damping': Param(50.0, 'torque laws: joint-speed brake beyond 0.8 '
-                                 'max_joint_velocity, 1/s (times M)', non_negative),
+                                 'max_joint_velocity, 1/s (times M)', non_negative, live=True),
     'dls_epsilon': Param(0.05, 'DLS: damping starts below this smallest singular value',
-                         positive),
-    'dls_lambda_max': Param(0.01, 'DLS: damping at the singularity (4.13)', positive),
+                         positive, live=True),
+    'dls_lambda_max': Param(0.01, 'DLS: damping at the singularity (4.13)', positive, live=True),
     'wrench_timeout': Param(0.2, 'force mode: F/T readings older than this (s of sim time) '
-                            'are stale', positive),
+                            'are stale', positive, live=True),
 }
+
+
+def check_parameters(p):
+    """The cross-checks of the parameters, at start and on every live change."""
+    n = len(p.joints)
+    for name in ('posture', 'max_joint_velocity', 'max_joint_acceleration'):
+        if len(getattr(p, name)) != n:
+            raise ParameterError(f'parameter {name!r} has {len(getattr(p, name))} values; '
+                                 f'expected {n} (one per joint)')
+
+
+def control_params(p, base=None):
+    """EndpointControlParams of the parameters; with ``base`` (the running controller's)
+    ``dataclasses.replace`` of it with the tunable fields, so its validation runs again.
+    Raises ParameterError with the reason."""
+    torque = p.command_interface == 'effort'
+    tunable = dict(
+        kp=p.kp, stiffness=p.stiffness, damping=p.damping,
+        force_gain=p.force_gain if torque else p.force_admittance,
+        force_damping=p.force_damping, posture=p.posture,
+        max_joint_velocity=p.max_joint_velocity,
+        max_joint_acceleration=p.max_joint_acceleration, null_space_gain=p.null_space_gain,
+        null_space_stiffness=p.null_space_stiffness,
+        null_space_damping=p.null_space_damping, max_linear_speed=p.max_linear_speed,
+        max_angular_speed=p.max_angular_speed, max_force=p.max_force,
+        max_torque=p.max_torque, max_command_lead=p.max_command_lead,
+        speed_limit_damping=p.speed_limit_damping)
+    try:
+        dls = DLSParams(p.dls_epsilon, p.dls_lambda_max)
+        if base is not None:
+            return dataclasses.replace(base, dls=dls, **tunable)
+        return EndpointControlParams(
+            mode=p.mode, interface=p.command_interface, force_axes=p.force_axes,
+            dynamics=p.dynamics, null_space_task=p.null_space_task, dls=dls, **tunable)
+    except InputError as exc:
+        raise ParameterError(f'endpoint controller parameters: {exc}') from None
 
 
 class EndpointControllerNode(Node):
     def __init__(self):
         super().__init__('endpoint_controller')
-        self.p = p = declare_all(self, PARAMETERS)
+        self.p = p = declare_all(self, PARAMETERS, apply=self._apply)
         self.joints = list(p.joints)
-        n = len(self.joints)
-        for name in ('posture', 'max_joint_velocity', 'max_joint_acceleration'):
-            if len(getattr(p, name)) != n:
-                raise ParameterError(f'parameter {name!r} has {len(getattr(p, name))} values; '
-                                     f'expected {n} (one per joint)')
+        check_parameters(p)
         self.model = RobotModel.from_urdf(resolve_urdf(p.robot_description), p.tip_frame,
                                           joint_names=self.joints, tool_offset=p.tool_offset)
-        torque = p.command_interface == 'effort'
-        try:
-            params = EndpointControlParams(
-                mode=p.mode, interface=p.command_interface, kp=p.kp, stiffness=p.stiffness,
-                damping=p.damping, force_gain=p.force_gain if torque else p.force_admittance,
-                force_damping=p.force_damping, force_axes=p.force_axes, posture=p.posture,
-                max_joint_velocity=p.max_joint_velocity,
-                max_joint_acceleration=p.max_joint_acceleration, dynamics=p.dynamics,
-                null_space_task=p.null_space_task, null_space_gain=p.null_space_gain,
-                null_space_stiffness=p.null_space_stiffness,
-                null_space_damping=p.null_space_damping, max_linear_speed=p.max_linear_speed,
-                max_angular_speed=p.max_angular_speed, max_force=p.max_force,
-                max_torque=p.max_torque, max_command_lead=p.max_command_lead,
-                speed_limit_damping=p.speed_limit_damping,
-                dls=DLSParams(p.dls_epsilon, p.dls_lambda_max))
-        except InputError as exc:
-            raise ParameterError(f'endpoint controller parameters: {exc}') from None
+        params = control_params(p)
         self.loop = EndpointLoop(self.model, params, p.wrench_timeout)
         self.commanding = p.mode != 'joint'
         self.reader = JointStateReader(self.joints, self.get_logger())
@@ -211,12 +233,27 @@ class EndpointControllerNode(Node):
                                      self._on_trajectory, 10)
             self.create_subscription(WrenchStamped, WRENCH_REFERENCE,
                                      self._on_wrench_ref, 10)
-            self.create_subscription(WrenchStamped, FORCE_TORQUE, self._on_ft, 1)
+            # the wrist reading is taken with each joint state, not handled on arrival: no
+            # executor wake-up and no Python per 500 Hz sensor message
+            self.ft_latest = LatestMessage(self, WrenchStamped, FORCE_TORQUE)
+            self.ft_latest.open()
+            self.ft_taken = None
         law = params.law
         self.get_logger().info(
             f'mode {p.mode}, {p.command_interface} interface'
             + (f', law {law} ({LAW_SECTIONS[law]})' if law else ', measuring only (joint mode)')
             + f', null space {p.null_space_task}, dynamics {p.dynamics}')
+
+    def _apply(self, new, changes):
+        """Live tuning (ros/params.py): the start checks, a new EndpointControlParams by
+        ``dataclasses.replace`` (its validation runs), handed to the loop's controllers
+        without resetting their command state; from the next tick on."""
+        check_parameters(new)
+        params = control_params(new, self.loop.params)
+        try:
+            self.loop.set_params(params, new.wrench_timeout)
+        except InputError as exc:
+            raise ParameterError(f'endpoint controller parameters: {exc}') from None
 
     def _report(self):
         if not self.commanding:
@@ -307,6 +344,10 @@ class EndpointControllerNode(Node):
                 self.pose_pub.publish(self.pose_msg)
                 self.ticks += 1
             return
+        ft = self.ft_latest.take()
+        if ft is not None and ft is not self.ft_taken:
+            self.ft_taken = ft
+            self._on_ft(ft)
         last = self.loop.last_t
         tick = self.loop.update(t, q, qd)
         if tick is None:

@@ -65,39 +65,41 @@ PARAMETERS = {
                   "'endpoint_position' or 'endpoint_force' (the endpoint controller; this node "
                   'then stays idle)', one_of(*MODES)),
     'kp': Param([0.1] * 7, 'position interface: PID kp per joint (dimensionless)',
-                finite_list()),
-    'ki': Param([1.0] * 7, 'position interface: PID ki per joint, 1/s', finite_list()),
-    'kd': Param([0.0] * 7, 'position interface: PID kd per joint, s', finite_list()),
+                finite_list(), live=True),
+    'ki': Param([1.0] * 7, 'position interface: PID ki per joint, 1/s', finite_list(), live=True),
+    'kd': Param([0.0] * 7, 'position interface: PID kd per joint, s', finite_list(), live=True),
     'velocity_kp': Param([10.0] * 7, 'velocity interface: PID kp per joint, 1/s',
-                         finite_list()),
+                         finite_list(), live=True),
     'velocity_ki': Param([1.0] * 7, 'velocity interface: PID ki per joint, 1/s^2',
-                         finite_list()),
+                         finite_list(), live=True),
     'velocity_kd': Param([0.0] * 7, 'velocity interface: PID kd per joint (dimensionless)',
-                         finite_list()),
+                         finite_list(), live=True),
     'reference_omega_n': Param([10.0] * 7, 'position/velocity interfaces: natural frequency '
                                'of the reference model per joint, rad/s (0 = the desired '
-                               'state goes straight to the motor)', finite_list()),
-    'reference_zeta': Param(1.0, 'damping ratio of the reference model', positive),
+                               'state goes straight to the motor)', finite_list(), live=True),
+    'reference_zeta': Param(1.0, 'damping ratio of the reference model', positive, live=True),
     'integrate_below': Param(0.01, 'position/velocity interfaces: integrate a joint\'s error '
-                             'only while its reference speed is below this, rad/s', positive),
+                             'only while its reference speed is below this, rad/s', positive,
+                             live=True),
     'effort_law': Param('computed_torque', 'effort interface law', one_of(*EFFORT_LAWS)),
     'effort_kp': Param([100.0] * 7, "effort 'computed_torque'/'inertia_pd' stiffness per "
-                       'joint, 1/s^2 (times M(q))', finite_list()),
+                       'joint, 1/s^2 (times M(q))', finite_list(), live=True),
     'effort_kd': Param([20.0] * 7, "effort 'computed_torque'/'inertia_pd' damping per joint, "
-                       '1/s (times M(q))', finite_list()),
+                       '1/s (times M(q))', finite_list(), live=True),
     'pd_kp': Param(list(_PD_KP), "effort 'pd_gravity' (3.6) stiffness per joint, N m/rad",
-                   finite_list()),
+                   finite_list(), live=True),
     'pd_kd': Param(list(_PD_KD), "effort 'pd_gravity' damping per joint, N m s/rad",
-                   finite_list()),
+                   finite_list(), live=True),
     'path_tolerance': Param([0.0] * 7, 'largest position error per joint while moving, rad '
                             '(constraints.<joint>.trajectory; 0 = not enforced)',
-                            finite_list()),
+                            finite_list(), live=True),
     'goal_tolerance': Param([0.0] * 7, 'largest position error per joint at the goal, rad '
-                            '(constraints.<joint>.goal; 0 = not enforced)', finite_list()),
+                            '(constraints.<joint>.goal; 0 = not enforced)', finite_list(),
+                            live=True),
     'stopped_velocity_tolerance': Param(0.01, 'largest velocity error at the goal, rad/s '
-                                        '(0 = not enforced)', non_negative),
+                                        '(0 = not enforced)', non_negative, live=True),
     'goal_time': Param(0.0, 's after the last point by which the goal tolerances must hold '
-                       '(0 = wait for ever)', non_negative),
+                       '(0 = wait for ever)', non_negative, live=True),
     'allow_partial_joints_goal': Param(False, 'accept trajectories for a subset of joints'),
     'allow_nonzero_velocity_at_trajectory_end': Param(False, 'accept a moving last point'),
     'open_loop_control': Param(False, 'start new trajectories from the last desired state '
@@ -107,9 +109,9 @@ PARAMETERS = {
     'accept_goal_joints': Param(False, 'also take /goal_joints directly (off in the full '
                                 'graph, where the planner takes them)'),
     'max_velocity': Param([1.0] * 7, 'direct /goal_joints moves: speed limit per joint, rad/s',
-                          finite_list()),
+                          finite_list(), live=True),
     'max_acceleration': Param([2.0] * 7, 'direct /goal_joints moves: acceleration limit per '
-                              'joint, rad/s^2', finite_list()),
+                              'joint, rad/s^2', finite_list(), live=True),
     'step_overshoot_max': Param(5.0, 'step-response spec: largest overshoot, %',
                                 non_negative),
     'step_settling_time_max': Param(1.0, 'step-response spec: largest 2 % settling time, s',
@@ -128,31 +130,46 @@ def raw_trajectory(msg):
     return RawTrajectory(tuple(msg.joint_names), seconds(msg.header.stamp), points)
 
 
+def check_parameters(p):
+    """The cross-checks of the parameters, at start and on every live change."""
+    n = len(p.joints)
+    for name in _PER_JOINT:
+        if len(getattr(p, name)) != n:
+            raise ParameterError(f'parameter {name!r} has {len(getattr(p, name))} '
+                                 f'values; expected {n} (one per joint)')
+    for name in ('max_velocity', 'max_acceleration'):
+        if min(getattr(p, name)) <= 0:
+            raise ParameterError(f'parameter {name!r} = {getattr(p, name)} is invalid; '
+                                 'allowed: values > 0')
+
+
+def control_params(p):
+    """JointControlParams of the parameters (its own validation raises InputError)."""
+    velocity = p.command_interface == 'velocity'
+    return JointControlParams(
+        p.command_interface, p.velocity_kp if velocity else p.kp,
+        p.velocity_ki if velocity else p.ki, p.velocity_kd if velocity else p.kd,
+        p.effort_law, p.effort_kp, p.effort_kd, p.pd_kp, p.pd_kd, p.reference_omega_n,
+        p.reference_zeta, p.integrate_below)
+
+
+def tolerances(p):
+    return Tolerances(p.path_tolerance, p.goal_tolerance, p.stopped_velocity_tolerance,
+                      p.goal_time)
+
+
 class JointController(Node):
     def __init__(self):
         super().__init__('joint_controller')
-        self.p = p = declare_all(self, PARAMETERS)
+        self.p = p = declare_all(self, PARAMETERS, apply=self._apply)
         self.joints = list(p.joints)
         n = len(self.joints)
-        for name in _PER_JOINT:
-            if len(getattr(p, name)) != n:
-                raise ParameterError(f'parameter {name!r} has {len(getattr(p, name))} '
-                                     f'values; expected {n} (one per joint)')
-        for name in ('max_velocity', 'max_acceleration'):
-            if min(getattr(p, name)) <= 0:
-                raise ParameterError(f'parameter {name!r} = {getattr(p, name)} is invalid; '
-                                     'allowed: values > 0')
+        check_parameters(p)
         self.model = RobotModel.from_urdf(resolve_urdf(p.robot_description), p.tip_frame,
                                           joint_names=self.joints)
-        velocity = p.command_interface == 'velocity'
-        gains = JointControlParams(
-            p.command_interface, p.velocity_kp if velocity else p.kp,
-            p.velocity_ki if velocity else p.ki, p.velocity_kd if velocity else p.kd,
-            p.effort_law, p.effort_kp, p.effort_kd, p.pd_kp, p.pd_kd, p.reference_omega_n,
-            p.reference_zeta, p.integrate_below)
+        gains = control_params(p)
         self.law = JointTrackingController(gains, self.model)
-        tol = Tolerances(p.path_tolerance, p.goal_tolerance, p.stopped_velocity_tolerance,
-                         p.goal_time)
+        tol = tolerances(p)
         self.traj_exec = TrajectoryExecutor(n, tol, self.joints, p.open_loop_control,
                                            p.allow_trajectory_replacement)
         self.last_stamp = None
@@ -176,6 +193,16 @@ class JointController(Node):
         self.create_subscription(JointTrajectory, JOINT_TRAJECTORY, self._on_trajectory, 10)
         if p.accept_goal_joints:
             self.create_subscription(JointState, GOAL_JOINTS, self._on_goal, 10)
+
+    def _apply(self, new, changes):
+        """Live tuning (ros/params.py): the start checks, then the law's gains (bumpless,
+        JointTrackingController.set_params) and the tolerances; from the next tick on."""
+        check_parameters(new)
+        gains = control_params(new)
+        tol = tolerances(new)
+        self.law.set_params(gains)
+        self.gains = gains
+        self.traj_exec.tolerances = tol
 
     def _report(self):
         if self.p.mode != 'joint':

@@ -62,16 +62,19 @@ PARAMETERS = {
     'joints': Param(list(IIWA_JOINTS), 'joint names, in trajectory order'),
     'profile': Param('scurve', 'profile of rest-to-rest moves and of the lines',
                      one_of(*PROFILES)),
-    'max_velocity': Param([1.0] * 7, 'joint speed limit per joint, rad/s', finite_list()),
+    'max_velocity': Param([1.0] * 7, 'joint speed limit per joint, rad/s', finite_list(),
+                          live=True),
     'max_acceleration': Param([2.0] * 7, 'joint acceleration limit per joint, rad/s^2',
-                              finite_list()),
-    'max_jerk': Param([10.0] * 7, 'joint jerk limit per joint, rad/s^3', finite_list()),
-    'linear_velocity': Param(0.2, 'endpoint speed along a line, m/s', positive),
-    'linear_acceleration': Param(0.5, 'endpoint acceleration along a line, m/s^2', positive),
-    'linear_jerk': Param(5.0, 'endpoint jerk along a line, m/s^3', positive),
-    'angular_velocity': Param(0.5, 'endpoint angular speed, rad/s', positive),
-    'angular_acceleration': Param(1.0, 'endpoint angular acceleration, rad/s^2', positive),
-    'angular_jerk': Param(10.0, 'endpoint angular jerk, rad/s^3', positive),
+                              finite_list(), live=True),
+    'max_jerk': Param([10.0] * 7, 'joint jerk limit per joint, rad/s^3', finite_list(), live=True),
+    'linear_velocity': Param(0.2, 'endpoint speed along a line, m/s', positive, live=True),
+    'linear_acceleration': Param(0.5, 'endpoint acceleration along a line, m/s^2', positive,
+                                 live=True),
+    'linear_jerk': Param(5.0, 'endpoint jerk along a line, m/s^3', positive, live=True),
+    'angular_velocity': Param(0.5, 'endpoint angular speed, rad/s', positive, live=True),
+    'angular_acceleration': Param(1.0, 'endpoint angular acceleration, rad/s^2', positive,
+                                  live=True),
+    'angular_jerk': Param(10.0, 'endpoint angular jerk, rad/s^3', positive, live=True),
     'point_period': Param(0.01, 'time between published trajectory points, s', positive),
     'ik_period': Param(0.01, 'time between IK samples along a line, s', positive),
     'max_jump': Param(0.2, 'largest joint change between IK samples, rad', positive),
@@ -84,25 +87,30 @@ PARAMETERS = {
 BUSY_PERIOD_S = 0.005  # wall s between looks at the newest joint state while a path is handled
 
 
+def generator_limits(p):
+    """GeneratorLimits of the parameters, checked as at start (ParameterError, InputError)."""
+    n = len(p.joints)
+    for name in ('max_velocity', 'max_acceleration', 'max_jerk'):
+        v = getattr(p, name)
+        if len(v) != n or min(v) <= 0:
+            raise ParameterError(f'parameter {name!r} = {v} is invalid; allowed: {n} '
+                                 'values > 0 (one per joint)')
+    return GeneratorLimits(
+        p.max_velocity, p.max_acceleration, p.max_jerk,
+        (p.linear_velocity, p.linear_acceleration, p.linear_jerk),
+        (p.angular_velocity, p.angular_acceleration, p.angular_jerk))
+
+
 class TrajectoryGeneratorNode(Node):
     def __init__(self):
         super().__init__('trajectory_generator')
-        self.p = p = declare_all(self, PARAMETERS)
+        self.p = p = declare_all(self, PARAMETERS, apply=self._apply)
         self.joints = list(p.joints)
-        n = len(self.joints)
-        for name in ('max_velocity', 'max_acceleration', 'max_jerk'):
-            v = getattr(p, name)
-            if len(v) != n or min(v) <= 0:
-                raise ParameterError(f'parameter {name!r} = {v} is invalid; allowed: {n} '
-                                     'values > 0 (one per joint)')
+        limits = generator_limits(p)
         self.model = RobotModel.from_urdf(resolve_urdf(p.robot_description), p.tip_frame,
                                           joint_names=self.joints,
                                           tool_offset=p.tool_offset if any(p.tool_offset)
                                           else None)
-        limits = GeneratorLimits(
-            p.max_velocity, p.max_acceleration, p.max_jerk,
-            (p.linear_velocity, p.linear_acceleration, p.linear_jerk),
-            (p.angular_velocity, p.angular_acceleration, p.angular_jerk))
         self.gen = TrajectoryGenerator(self.model, limits, p.profile, ik_period=p.ik_period,
                                        max_jump=p.max_jump,
                                        resync_tolerance=p.resync_tolerance)
@@ -126,6 +134,11 @@ class TrajectoryGeneratorNode(Node):
                                  LATCHED)
         self.create_subscription(PoseArray, PLANNER_CARTESIAN_PATH, self._on_cartesian_path,
                                  LATCHED)
+
+    def _apply(self, new, changes):
+        """Live tuning (ros/params.py): new limits for the next plan (the one running
+        keeps the limits it was planned with)."""
+        self.gen.limits = generator_limits(new)
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_joint_path(self, msg):

@@ -62,66 +62,83 @@ from robolab_ros.vehicle.planning import path_from_poses
 PARAMETERS = {
     'law': Param('path', 'lateral control law', one_of(*LAWS)),
     'control_rate': Param(50.0, 'control ticks per second of sim time, Hz', positive),
-    'speed': Param(2.0, 'cruise speed, m/s', positive),
-    'decel': Param(1.0, 'deceleration for the stop at the end of /plan, m/s^2', positive),
+    'speed': Param(2.0, 'cruise speed, m/s', positive, live=True),
+    'decel': Param(1.0, 'deceleration for the stop at the end of /plan, m/s^2', positive,
+                   live=True),
     'end_tolerance': Param(0.02, 'distance to the end at which the vehicle counts as arrived, m',
-                           non_negative),
+                           non_negative, live=True),
     'wheelbase': Param(RACECAR.L, 'L, rear axle to front axle, m', positive),
     'lr': Param(RACECAR.lr, 'rear axle to CoG, m', positive),
     'max_steer': Param(RACECAR.max_steer, 'steering limit, rad', positive),
-    'stanley_k': Param(2.5, 'Stanley cross-track gain k, 1/s', positive),
-    'stanley_k_soft': Param(1.0, 'Stanley softening speed, m/s', positive),
-    'path_k_y': Param(1.0, 'path controller lateral gain k_y, rad/m', positive),
+    'stanley_k': Param(2.5, 'Stanley cross-track gain k, 1/s', positive, live=True),
+    'stanley_k_soft': Param(1.0, 'Stanley softening speed, m/s', positive, live=True),
+    'path_k_y': Param(1.0, 'path controller lateral gain k_y, rad/m', positive, live=True),
     'path_x_la': Param(0.5, 'path controller look-ahead x_la, m (k_psi = k_y x_la)',
-                       non_negative),
+                       non_negative, live=True),
     'k_us': Param(0.03, 'understeer gradient K_us of the feedforward (10.14), rad '
                   '(identified from circle runs of the racecar, see README)',
-                  lambda v: None if math.isfinite(v) else 'a finite number'),
-    'sideslip_feedforward': Param(True, 'add the sideslip term -k_psi beta_ss of (10.13)'),
-    'preview_k_ym': Param(0.5, 'preview gain k_ym, rad/m', positive),
+                  lambda v: None if math.isfinite(v) else 'a finite number', live=True),
+    'sideslip_feedforward': Param(True, 'add the sideslip term -k_psi beta_ss of (10.13)',
+                                  live=True),
+    'preview_k_ym': Param(0.5, 'preview gain k_ym, rad/m', positive, live=True),
     'preview_x_la': Param(1.0, "look-ahead of law 'preview' without a lead vehicle, m",
-                          positive),
+                          positive, live=True),
     'switch_t_return': Param(0.5, "'auto': lane visible this long before returning to path "
-                             'control, s', non_negative),
-    'switch_t_blend': Param(0.5, "'auto': bumpless-transfer fade time, s", non_negative),
-    'lead_timeout': Param(0.3, '/lead_vehicle older than this is not used, s', positive),
-    'lane_timeout': Param(0.3, 'a /lane_visible false holds this long, s', positive),
-    'odom_timeout': Param(0.5, '/odom older than this: command a stop, s', positive),
+                             'control, s', non_negative, live=True),
+    'switch_t_blend': Param(0.5, "'auto': bumpless-transfer fade time, s", non_negative,
+                            live=True),
+    'lead_timeout': Param(0.3, '/lead_vehicle older than this is not used, s', positive,
+                          live=True),
+    'lane_timeout': Param(0.3, 'a /lane_visible false holds this long, s', positive, live=True),
+    'odom_timeout': Param(0.5, '/odom older than this: command a stop, s', positive, live=True),
     'search_ahead': Param(1.0, 'projection search window per tick, m (> distance per tick)',
-                          positive),
+                          positive, live=True),
 }
+
+
+#: LateralLoop attributes that are parameters of the same name (live: from the next tick;
+#: search_ahead and end_tolerance from the next /plan, when the trackers are made)
+_LOOP_PARAMETERS = ('speed', 'decel', 'preview_x_la', 'lead_timeout', 'lane_timeout',
+                    'odom_timeout', 'search_ahead', 'end_tolerance')
+
+
+def check_parameters(p):
+    """The cross-checks of the parameters, at start and on every live change."""
+    if not p.lr < p.wheelbase:
+        raise InputError(f"parameter 'lr' = {p.lr} m must be < 'wheelbase' = "
+                         f'{p.wheelbase} m')
+    per_tick = p.speed / p.control_rate
+    if not p.search_ahead > per_tick:
+        raise InputError(f"parameter 'search_ahead' = {p.search_ahead} m must exceed the "
+                         f'distance per tick speed / control_rate = {per_tick:.3f} m')
+
+
+def law_params(p):
+    """(StanleyParams, PathControllerParams, PreviewParams, SwitchParams) of the parameters;
+    their own validation raises InputError."""
+    vehicle = dataclasses.replace(RACECAR, lf=p.wheelbase - p.lr, lr=p.lr,
+                                  max_steer=p.max_steer)
+    path_params = dataclasses.replace(
+        PathControllerParams.from_vehicle(vehicle, p.path_k_y, p.path_x_la,
+                                          sideslip_feedforward=p.sideslip_feedforward),
+        k_us=p.k_us)
+    return (StanleyParams(p.stanley_k, p.stanley_k_soft, p.wheelbase, p.max_steer),
+            path_params, PreviewParams(p.preview_k_ym, p.preview_x_la, p.max_steer),
+            SwitchParams(p.switch_t_return, p.switch_t_blend, p.max_steer))
 
 
 class VehicleLateralController(Node):
     def __init__(self):
         super().__init__('vehicle_lateral_controller')
-        p = self.p = declare_all(self, PARAMETERS)
-        if not p.lr < p.wheelbase:
-            raise InputError(f"parameter 'lr' = {p.lr} m must be < 'wheelbase' = "
-                             f'{p.wheelbase} m')
-        per_tick = p.speed / p.control_rate
-        if not p.search_ahead > per_tick:
-            raise InputError(f"parameter 'search_ahead' = {p.search_ahead} m must exceed the "
-                             f'distance per tick speed / control_rate = {per_tick:.3f} m')
-        vehicle = dataclasses.replace(RACECAR, lf=p.wheelbase - p.lr, lr=p.lr,
-                                      max_steer=p.max_steer)
-        path_params = dataclasses.replace(
-            PathControllerParams.from_vehicle(vehicle, p.path_k_y, p.path_x_la,
-                                              sideslip_feedforward=p.sideslip_feedforward),
-            k_us=p.k_us)
-        stanley = Stanley(StanleyParams(p.stanley_k, p.stanley_k_soft, p.wheelbase,
-                                        p.max_steer))
+        p = self.p = declare_all(self, PARAMETERS, apply=self._apply)
+        check_parameters(p)
+        stanley_params, path_params, preview_params, switch_params = law_params(p)
+        stanley = Stanley(stanley_params)
         path_law = PathController(path_params)
-        preview = PreviewController(PreviewParams(p.preview_k_ym, p.preview_x_la,
-                                                  p.max_steer))
-        switch = AutoSwitchController(path_law, preview,
-                                      SwitchParams(p.switch_t_return, p.switch_t_blend,
-                                                   p.max_steer))
+        preview = PreviewController(preview_params)
+        switch = AutoSwitchController(path_law, preview, switch_params)
         self.loop = LateralLoop(p.law, stanley, path_law, preview, switch, lr=p.lr,
-                                speed=p.speed, decel=p.decel, preview_x_la=p.preview_x_la,
-                                lead_timeout=p.lead_timeout, lane_timeout=p.lane_timeout,
-                                odom_timeout=p.odom_timeout, search_ahead=p.search_ahead,
-                                end_tolerance=p.end_tolerance)
+                                **{name: getattr(p, name) for name in _LOOP_PARAMETERS})
         self.last_tick = None
         self.waiting_logged = False
 
@@ -140,6 +157,18 @@ class VehicleLateralController(Node):
         self.create_timer(1.0 / p.control_rate, self._tick)
         self.diag = NodeDiagnostics(self, report=self._report)
         self.get_logger().info(f"law {p.law!r} at {p.control_rate} Hz, {p.speed} m/s")
+
+    def _apply(self, new, changes):
+        """Live tuning (ros/params.py): the start checks, new parameters of the laws
+        (stateless, so nothing to carry over; the auto switch keeps its mode, timers and
+        blend), the loop's speed and timeouts; from the next tick on."""
+        check_parameters(new)
+        stanley, path, preview, switch = law_params(new)
+        loop = self.loop
+        loop.stanley.params, loop.path_law.params = stanley, path
+        loop.preview.params, loop.switch.params = preview, switch
+        for name in _LOOP_PARAMETERS:
+            setattr(loop, name, getattr(new, name))
 
     def _report(self):
         if self.loop.odom is None:
