@@ -255,3 +255,55 @@ def test_plant_none_waits_for_the_driver_and_counts_the_duration_from_ready():
     assert 3.0 <= ran, (ran, out)                               # --duration from ready on
     assert re.search(r'diagnostics: joint_controller OK: .*commands out rate \(Hz\) '
                      r'[1-9]\d\d', out), out                        # it answered the driver
+
+
+def _set_param_during(probe, topic, node, name, value):
+    """Set ``node``'s parameter through rclpy's parameter service client of the probe while
+    ``topic`` is recorded; returns (result, index of the first and one past the last
+    message of ``topic`` that arrived during the call)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    client = probe.node.create_client(SetParameters, f'/{node}/set_parameters')
+    assert client.wait_for_service(timeout_sec=20), f'no /{node}/set_parameters'
+    req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+    i0 = len(probe.messages(topic))
+    future = client.call_async(req)
+    assert wait_for(future.done, 20, interval=0.001), 'set_parameters did not answer'
+    i1 = len(probe.messages(topic))
+    probe.node.destroy_client(client)
+    return future.result().results[0], i0, i1
+
+
+@pytest.mark.parametrize('ki', [1.0, 0.0])
+def test_live_kp_change_mid_motion_is_bumpless_with_an_integrator(graph, ki):
+    """Joint controller, velocity interface, a move under way: velocity_kp raised live
+    10 -> 40 1/s. With ki > 0 the integral absorbs the change (JointTrackingController.
+    set_params): the command has no step; with ki = 0 (the control case) it steps by dkp e."""
+    cmd = '/forward_velocity_controller/commands'
+    kis = [ki] * 7
+    launched, probe = graph('--set', '/**.command_interface=velocity',
+                            '--set', f'joint_controller.velocity_ki={kis}')
+    probe.record(Float64MultiArray, cmd, depth=20000)
+    pub = probe.publisher(JointState, '/goal_joints')
+    assert probe.wait_subscribers(pub)
+    pub.publish(JointState(name=list(IIWA_JOINTS), position=GOAL))
+    assert wait_for(lambda: np.max(np.abs(np.array(probe.messages('/joint_states')[-1].velocity)))
+                    > 0.3, 30), 'the move did not start'
+    r, i0, i1 = _set_param_during(probe, cmd, 'joint_controller', 'velocity_kp', [40.0] * 7)
+    assert r.successful, r.reason
+    def err():
+        return np.max(np.abs(np.array(probe.messages('/joint_states')[-1].position) - GOAL))
+    reached = wait_for(lambda: err() < 0.01, 30)           # and the move goes on to the goal
+    u = np.array([m.data for m in probe.messages(cmd)])
+    d = np.diff(u, axis=0)
+    # a step of the command at one tick: a first difference far off its neighbours' mean
+    spike = np.abs(d[1:-1] - 0.5 * (d[:-2] + d[2:])).max(axis=1)
+    around = spike[max(i0 - 3, 0):i1 + 1].max()
+    before = spike[max(i0 - 250, 0):i0 - 3].max()
+    print(f'ki {ki}: largest one-tick step of the command across the change {around:.5f} '
+          f'rad/s, in the 0.5 s of motion before {before:.5f} rad/s (commands {i0}..{i1})')
+    if ki:
+        assert around < 5e-4, 'the kp change stepped the command'
+    else:
+        assert around > 1e-3, 'without an integrator the command steps by dkp e'
+    assert reached, f'{err():.4f} rad from the goal\n' + launched.output()[-3000:]
