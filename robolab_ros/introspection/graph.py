@@ -100,18 +100,21 @@ class GraphNode:
                 sorted((t, tuple(ty)) for t, ty in n.get_topic_names_and_types()),
                 sorted((t, tuple(ty)) for t, ty in n.get_service_names_and_types()))
 
-    def settle(self, min_s=0.5, quiet_s=0.3, max_s=3.0):
+    def settle(self, min_s=0.5, quiet_s=0.3, max_s=5.0):
         """Wait for discovery: at least ``min_s`` after start, then until the graph has not
         changed for ``quiet_s`` (endpoints trickle in after their participant), at most
-        ``max_s``."""
+        ``max_s``. While no other node has appeared yet it keeps waiting (up to ``max_s``):
+        on a loaded machine the first participant can take more than a second to show."""
         deadline = self.started + max_s
         last, since = None, time.monotonic()
+        own = self.node.get_name()
         while self.running() and time.monotonic() < deadline:
             snap = self._graph_snapshot()
             now = time.monotonic()
             if snap != last:
                 last, since = snap, now
-            elif now - self.started >= min_s and now - since >= quiet_s:
+            elif now - self.started >= min_s and now - since >= quiet_s and \
+                    any(name != own for name, _ in snap[0]):
                 return
             self.executor.spin_once(timeout_sec=SPIN_S)
 

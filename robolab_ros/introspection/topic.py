@@ -235,7 +235,7 @@ def pub(g, topic, type_name, values, rate=1.0, times=0, wait_matching=None, prin
         raise IntrospectionError(f'--rate {rate}: expected a rate in Hz > 0')
     msg = build_message(type_name, values)
     name = g.expand(topic)
-    g.settle(min_s=0.3, quiet_s=0.2, max_s=1.5)
+    g.settle(min_s=0.3, quiet_s=0.2, max_s=3.0)
     types = dict(g.node.get_topic_names_and_types()).get(name)
     if types and type_string(msg) not in types:
         raise IntrospectionError(f'topic {name!r} has type {", ".join(types)}, not '
