@@ -237,43 +237,64 @@ def print_vehicle_summary(results):
               f'{"PASS" if r["ok"] else "FAIL"}')
 
 
+def _slug(name):
+    return re.sub(r'[^A-Za-z0-9._-]+', '_', name).strip('_')
+
+
 def _bag_dir(bags, name):
-    """Where a scenario records (the first one of each graph), emptied first."""
+    """Where a scenario records, emptied first."""
     import shutil
     path = os.path.join(bags, name)
     shutil.rmtree(path, ignore_errors=True)
     return path
 
 
+def _report(bag, out_dir):
+    """``robolab report`` of one scenario's bag: the index path, or why there is none."""
+    from robolab_ros.report.html import write_report
+    try:
+        return write_report(bag, out_dir).index
+    except Exception as exc:       # a report must never hide the demo's own result
+        return f'no report ({type(exc).__name__}: {exc})'
+
+
 def main(argv=None):
     import argparse
     parser = argparse.ArgumentParser(prog='python -m robolab_ros.launch.demo')
     parser.add_argument('--bags', default=os.path.join('out', 'bags'),
-                        help='the first manipulator and vehicle scenarios record their run to '
-                             'BAGS/manipulator and BAGS/vehicle (default out/bags)')
+                        help='every scenario records its run to BAGS/<scenario> (default '
+                             'out/bags); out/report/<scenario>/index.html plots it')
     parser.add_argument('--sample-bags', action='store_true',
-                        help='remake the sample bags: only those two scenarios, into bags/')
+                        help='remake the sample bags: only the first manipulator and vehicle '
+                             'scenarios, into bags/manipulator and bags/vehicle')
     args = parser.parse_args(argv)
     if args.sample_bags:
         args.bags = 'bags'
     log_dir = os.path.join(os.getcwd(), 'out')
+    report_dir = os.path.join(log_dir, 'report')
     os.makedirs(log_dir, exist_ok=True)
     os.makedirs(args.bags, exist_ok=True)
+    bags = {}
+
+    def bag_for(sc, sample_name):
+        name = sample_name if args.sample_bags else _slug(sc.name)
+        bags[sc.name] = _bag_dir(args.bags, name)
+        return bags[sc.name]
+
     results = []
-    for i, sc in enumerate(SCENARIOS[:1] if args.sample_bags else SCENARIOS):
+    for sc in SCENARIOS[:1] if args.sample_bags else SCENARIOS:
         print(f'running: {sc.name} ({sc.duration} s of sim time) ...', flush=True)
-        record = _bag_dir(args.bags, 'manipulator') if i == 0 else None
-        results.append(run_scenario(sc, log_dir, record))
+        results.append(run_scenario(sc, log_dir, bag_for(sc, 'manipulator')))
     vehicle_results = []
-    for i, sc in enumerate(VEHICLE_SCENARIOS[:1] if args.sample_bags else VEHICLE_SCENARIOS):
+    for sc in VEHICLE_SCENARIOS[:1] if args.sample_bags else VEHICLE_SCENARIOS:
         print(f'running: {sc.name} (vehicle, until it stops) ...', flush=True)
-        record = _bag_dir(args.bags, 'vehicle') if i == 0 else None
-        vehicle_results.append(run_vehicle_scenario(sc, log_dir, record))
+        vehicle_results.append(run_vehicle_scenario(sc, log_dir, bag_for(sc, 'vehicle')))
     from robolab_ros.launch import demo_endpoint     # the endpoint modes
     endpoint_results = []
     for sc in ([] if args.sample_bags else demo_endpoint.ENDPOINT_SCENARIOS):
         print(f'running: {sc.name} (endpoint, {sc.duration} s of sim time) ...', flush=True)
-        endpoint_results.append(demo_endpoint.run_endpoint_scenario(sc, log_dir))
+        endpoint_results.append(demo_endpoint.run_endpoint_scenario(sc, log_dir,
+                                                                    bag_for(sc, None)))
     print()
     print('robolab_ros demo summary')
     print('goal (rad):', GOAL)
@@ -287,8 +308,11 @@ def main(argv=None):
               f'{"exit " + str(r["code"]):>9s}  {"PASS" if r["ok"] else "FAIL"}')
     print_vehicle_summary(vehicle_results)
     demo_endpoint.print_endpoint_summary(endpoint_results)
-    print(f'logs: {log_dir}/demo_*.log; bags of the first runs: {args.bags}/manipulator, '
-          f'{args.bags}/vehicle')
+    print()
+    print('reports (robolab report of each run):')
+    for name, bag in bags.items():
+        print(f'  {name}: {_report(bag, os.path.join(report_dir, os.path.basename(bag)))}')
+    print(f'logs: {log_dir}/demo_*.log; bags: {args.bags}/')
     return 0 if all(r['ok'] for r in results + vehicle_results + endpoint_results) else 1
 
 

@@ -158,8 +158,9 @@ def evaluate(sc, model, goal, states, walls, wrenches, pose_stamps):
     return dict(metric=metric, value=value, rate=rate, rtf=rtf, ok=value < sc.tolerance)
 
 
-def run_endpoint_scenario(sc, log_dir):
-    """Run one scenario through the harness: launch, drive, stop, evaluate."""
+def run_endpoint_scenario(sc, log_dir, record=None):
+    """Run one scenario through the harness: launch, drive, stop, evaluate (``record``: a
+    bag directory for the run)."""
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from sensor_msgs.msg import JointState
 
@@ -169,6 +170,7 @@ def run_endpoint_scenario(sc, log_dir):
     args = ['manipulator', '--domain-id', str(domain), '--duration', str(sc.duration)]
     for s in sc.sets:
         args += ['--set', s]
+    args += ['--record', record] if record else []
     model = _model()
     mon = Monitor(domain, 'demo_endpoint_monitor')
     mon.record(JointState, JOINT_STATES)

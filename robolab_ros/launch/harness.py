@@ -72,7 +72,8 @@ def stop_process(proc, timeout=5.0):
 
 def stamp(msg):
     """A stamped message's header time, s."""
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    from robolab_ros.ros.conversions import seconds
+    return seconds(msg.header.stamp)
 
 
 class Monitor:

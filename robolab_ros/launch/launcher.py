@@ -26,6 +26,7 @@ import time
 from robolab_ros.launch.graph import (LaunchError, config_dir, load_config, node_module,
                                       parameter_table, params_file_text, parse_set,
                                       resolve_parameters)
+from robolab_ros.ros.conversions import seconds
 from robolab_ros.ros.diagnostics import summary_line
 from robolab_ros.ros.topics import JOINT_STATES
 
@@ -282,7 +283,7 @@ class _GraphMonitor:
             self.diagnostics[status.name] = status
 
     def _on_clock(self, msg):
-        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        t = seconds(msg.clock)
         if self.first is None:
             self.first = t
         self.last = t
