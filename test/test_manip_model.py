@@ -6,19 +6,11 @@ import pytest
 from robolab_ros.errors import DimensionError, InputError
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.robots import (IIWA_JOINTS, IIWA_TIP_FRAME, PLANAR_2DOF_JOINTS,
-                                iiwa_urdf_path, planar_2dof_urdf_path)
+                                iiwa_urdf_path)
 
 L1, L2 = 0.5, 0.4  # stated in the URDF's header
 
 
-@pytest.fixture(scope='module')
-def iiwa():
-    return RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
-
-
-@pytest.fixture(scope='module')
-def arm2():
-    return RobotModel.from_urdf(planar_2dof_urdf_path(), 'tip')
 
 
 def _fd_jacobian(model, q, h=1e-6):
