@@ -37,3 +37,14 @@ def test_doctest_lines_are_not_citations():
     tree = ast.parse('def f():\n    """Cites (1.3).\n\n    >>> f(1.2)\n    """\n')
     lines = [t for _, t in eq._docstring_lines(tree.body[0])]
     assert eq.cited_numbers(' '.join(lines), {'1.2', '1.3'}) == ['1.3']
+
+
+def test_staleness_is_about_the_citations_not_the_test_names():
+    eq = _tool()
+    row = '| (4.6) | `x` | manipulator/model.py `RobotModel.jacobian` | `test/a.py::t1` |'
+    # a new or renamed test that reaches the function: not stale
+    assert eq._stable(row) == eq._stable(row.replace('`test/a.py::t1` |',
+                                                     '`test/a.py::t2`<br>+3 more |'))
+    # another function cites the equation, or the coverage line moved: stale
+    assert eq._stable(row) != eq._stable(row.replace('jacobian', 'endpoint_state'))
+    assert eq._stable('**217 of 221**') != eq._stable('**216 of 221**')

@@ -257,19 +257,18 @@ def test_plant_none_waits_for_the_driver_and_counts_the_duration_from_ready():
                      r'[1-9]\d\d', out), out                        # it answered the driver
 
 
-def _set_param_during(probe, topic, node, name, value):
-    """Set ``node``'s parameter through rclpy's parameter service client of the probe while
-    ``topic`` is recorded; returns (result, index of the first and one past the last
-    message of ``topic`` that arrived during the call)."""
+def _set_param_during(probe, count, node, name, value):
+    """Set ``node``'s parameter through rclpy's parameter service client of the probe;
+    returns (result, ``count()`` before and after the call)."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     client = probe.node.create_client(SetParameters, f'/{node}/set_parameters')
     assert client.wait_for_service(timeout_sec=20), f'no /{node}/set_parameters'
     req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-    i0 = len(probe.messages(topic))
+    i0 = count()
     future = client.call_async(req)
     assert wait_for(future.done, 20, interval=0.001), 'set_parameters did not answer'
-    i1 = len(probe.messages(topic))
+    i1 = count()
     probe.node.destroy_client(client)
     return future.result().results[0], i0, i1
 
@@ -283,20 +282,36 @@ def test_live_kp_change_mid_motion_is_bumpless_with_an_integrator(graph, ki):
     kis = [ki] * 7
     launched, probe = graph('--set', '/**.command_interface=velocity',
                             '--set', f'joint_controller.velocity_ki={kis}')
-    probe.record(Float64MultiArray, cmd, depth=20000)
+    # each command tagged with the stamp of the newest joint state (the one it answers):
+    # at real time a tick now and then answers a state late or skips one, and the command's
+    # first difference per tick then doubles without any step in the law
+    tagged = []
+
+    def on_command(msg):
+        states = probe.received['/joint_states']
+        if states:
+            tagged.append((stamp(states[-1][1]), np.array(msg.data)))
+    probe.node.create_subscription(Float64MultiArray, cmd, on_command, 20000)
     pub = probe.publisher(JointState, '/goal_joints')
     assert probe.wait_subscribers(pub)
     pub.publish(JointState(name=list(IIWA_JOINTS), position=GOAL))
     assert wait_for(lambda: np.max(np.abs(np.array(probe.messages('/joint_states')[-1].velocity)))
                     > 0.3, 30), 'the move did not start'
-    r, i0, i1 = _set_param_during(probe, cmd, 'joint_controller', 'velocity_kp', [40.0] * 7)
+    r, i0, i1 = _set_param_during(probe, lambda: len(tagged), 'joint_controller',
+                                  'velocity_kp', [40.0] * 7)
     assert r.successful, r.reason
     def err():
         return np.max(np.abs(np.array(probe.messages('/joint_states')[-1].position) - GOAL))
     reached = wait_for(lambda: err() < 0.01, 30)           # and the move goes on to the goal
-    u = np.array([m.data for m in probe.messages(cmd)])
-    d = np.diff(u, axis=0)
-    # a step of the command at one tick: a first difference far off its neighbours' mean
+    rows = list(tagged)
+    keep = [k for k in range(len(rows) - 1) if rows[k + 1][0] > rows[k][0]] + [len(rows) - 1]
+    i0 = sum(1 for k in keep if k < i0)
+    i1 = sum(1 for k in keep if k < i1)
+    t = np.array([rows[k][0] for k in keep])
+    u = np.array([rows[k][1] for k in keep])
+    # the command's rate per 2 ms period of state time; a step of the command at one tick is
+    # a rate far off its neighbours' mean
+    d = np.diff(u, axis=0) / (np.diff(t) / 0.002)[:, None]
     spike = np.abs(d[1:-1] - 0.5 * (d[:-2] + d[2:])).max(axis=1)
     around = spike[max(i0 - 3, 0):i1 + 1].max()
     before = spike[max(i0 - 250, 0):i0 - 3].max()

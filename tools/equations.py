@@ -461,10 +461,22 @@ def problems(data, rows, cited, tested, total, readme_text, block):
     for num, (scopes, _) in rows.items():
         if not scopes and num not in left:
             out.append(f'({num}) is neither cited nor in left_out with a reason')
-    if _replace_block(readme_text, block) != readme_text:
+    if _stable(_replace_block(readme_text, block)) != _stable(readme_text):
         out.append('README.md\'s equation table is stale: run .venv/bin/python '
                    'tools/equations.py')
     return out
+
+
+def _stable(text):
+    """README's table without its 'tested by' column: the check holds the citations and
+    the coverage figures to the code, while the names of the tests that reach a function
+    (which any new or renamed test changes) are refreshed whenever the script runs."""
+    out = []
+    for line in text.splitlines():
+        if line.startswith('| (') and line.count(' | ') >= 3:
+            line = line.rsplit(' | ', 1)[0]
+        out.append(line)
+    return '\n'.join(out)
 
 
 DATA_HEADER = """\
