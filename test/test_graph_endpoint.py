@@ -255,11 +255,14 @@ def test_position_controlled_plant_rigidly_opposes_a_push_torque_controlled_give
         # process's 5 ms pushes can pause past the 0.1 s timeout near the end
         tw, w = g.wrenches(t_push + 0.05, t_last)
         k = len(tw) // 2
-        tq, q, _, _ = g.states(tw[k], tw[k])
+        tq, q, _, _ = g.states(tw[k] - 0.0025, tw[k])
         R = model().frame_pose(q[-1], 'lbr_iiwa_link_7')[:3, :3]
-        # (the reading is the mean over the 2 ms period, R the pose at its end: the moving
-        # effort-mode arm turns the 20 N by up to ~1.5 mN between the two)
-        np.testing.assert_allclose(R @ w[k, :3], [0.0, 20.0, 0.0], atol=5e-3)
+        R_prev = model().frame_pose(q[0], 'lbr_iiwa_link_7')[:3, :3]
+        # the reading is the mean over the 2 ms period, R the pose at its end: the moving
+        # effort-mode arm turns the sensor by up to its rotation over that period (1.5 mN on
+        # a quiet machine, 6.5 mN seen under load), so that much more is allowed
+        turned = np.arccos(np.clip((np.trace(R_prev.T @ R) - 1.0) / 2.0, -1.0, 1.0))
+        np.testing.assert_allclose(R @ w[k, :3], [0.0, 20.0, 0.0], atol=5e-3 + 20.0 * turned)
         code, out = g.stop()
         assert code == 0, out[-2000:]
     assert moved['position'] < 1e-3, moved
