@@ -74,7 +74,7 @@ def plot(argv):
 
 def _introspection(name):
     def command(argv):
-        return getattr(importlib.import_module('robolab_ros.introspection.cli'),
+        return getattr(importlib.import_module('robolab_ros.ros.introspection.cli'),
                        f'{name}_main')(argv)
     return command
 

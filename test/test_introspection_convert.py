@@ -6,11 +6,11 @@ from geometry_msgs.msg import PoseArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from robolab_ros.introspection.convert import (FieldError, get_field, message_to_csv,
+from robolab_ros.ros.introspection.convert import (FieldError, get_field, message_to_csv,
                                                message_to_yaml, set_message_fields)
-from robolab_ros.introspection.graph import IntrospectionError, is_hidden_name
-from robolab_ros.introspection.param import file_parameters, is_builtin, parameters_document
-from robolab_ros.introspection.topic import RateMeter, build_message, format_hz, parse_values
+from robolab_ros.ros.introspection.graph import IntrospectionError, is_hidden_name
+from robolab_ros.ros.introspection.param import file_parameters, is_builtin, parameters_document
+from robolab_ros.ros.introspection.topic import RateMeter, build_message, format_hz, parse_values
 
 
 def test_yaml_is_block_style_in_msg_field_order():

@@ -19,6 +19,7 @@ import time
 import xml.etree.ElementTree as ET
 
 from robolab_ros import dds
+from robolab_ros.launch.harness import stop_process
 
 OK, WARN, FAIL = 'OK', 'WARN', 'FAIL'
 SLOW_DISCOVERY_S = 1.0  # above this a first message is late (the profile gives ~0.1-0.5 s)
@@ -149,7 +150,7 @@ def check_discovery(env, timeout=10.0):
     """A publisher process, then a subscriber process; the time to its first message."""
     topic = f'/_robolab_doctor_{os.getpid()}'
     child_env = dds.apply_profile(dict(env))
-    probe = [sys.executable, '-m', 'robolab_ros.introspection.doctor_probe']
+    probe = [sys.executable, '-m', 'robolab_ros.ros.introspection.doctor_probe']
     publisher = subprocess.Popen(probe + ['pub', topic, str(timeout + 10)], env=child_env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                  start_new_session=True)
@@ -168,7 +169,7 @@ def check_discovery(env, timeout=10.0):
             return FAIL, f'the discovery subscriber failed: {r.stderr.strip()[-300:]}'
         result = json.loads(lines[-1])
     finally:
-        _stop(publisher)
+        stop_process(publisher, 3.0)
     where = f'domain {env.get("ROS_DOMAIN_ID") or 0}, ' \
         f'range {env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "SUBNET"}'
     first = result['first_message_s']
@@ -183,21 +184,6 @@ def check_discovery(env, timeout=10.0):
         return WARN, f'{text}: slow; is the DDS profile applied (see above) and the ' \
             'machine loaded?'
     return OK, text
-
-
-def _stop(proc):
-    import signal
-    for sig in (signal.SIGINT, signal.SIGKILL):
-        if proc.poll() is not None:
-            return
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(3.0)
-        except subprocess.TimeoutExpired:
-            continue
 
 
 def run_checks(env=None, timeout=10.0):

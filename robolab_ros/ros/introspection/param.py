@@ -27,7 +27,7 @@ import sys
 
 import yaml
 
-from robolab_ros.introspection.graph import IntrospectionError
+from robolab_ros.ros.introspection.graph import IntrospectionError
 
 BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 BUILTIN_PREFIXES = ('qos_overrides.',)

@@ -1,6 +1,6 @@
 """The two processes of ``robolab doctor``'s discovery check.
 
-``python -m robolab_ros.introspection.doctor_probe pub TOPIC LIFETIME`` publishes a
+``python -m robolab_ros.ros.introspection.doctor_probe pub TOPIC LIFETIME`` publishes a
 std_msgs/String on TOPIC every 10 ms for at most LIFETIME s; ``... sub TOPIC TIMEOUT``
 prints one JSON line: seconds from creating its participant to the publisher matched and to
 the first message, or ``null`` when nothing came within TIMEOUT s. Both get the DDS profile

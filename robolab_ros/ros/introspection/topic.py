@@ -1,6 +1,6 @@
 """``robolab topic list | info | echo | hz | pub``: ros2topic's verbs and output shapes.
 
-Each verb takes a :class:`~robolab_ros.introspection.graph.GraphNode` and writes what
+Each verb takes a :class:`~robolab_ros.ros.introspection.graph.GraphNode` and writes what
 ``ros2 topic VERB`` prints (ros2cli ``ros2topic/verb/*.py``, Jazzy):
 
 - ``list``: one name per line, ``-t`` adds `` [pkg/msg/Type]``;
@@ -24,10 +24,10 @@ from collections import deque
 
 import yaml
 
-from robolab_ros.introspection.convert import (DEFAULT_TRUNCATE_LENGTH, FieldError, get_field,
+from robolab_ros.ros.introspection.convert import (DEFAULT_TRUNCATE_LENGTH, FieldError, get_field,
                                                is_message, message_to_csv, message_to_yaml,
                                                set_message_fields, type_string)
-from robolab_ros.introspection.graph import IntrospectionError
+from robolab_ros.ros.introspection.graph import IntrospectionError
 
 DEFAULT_WINDOW_SIZE = 10000  # ros2 topic hz's default
 

@@ -35,7 +35,7 @@ def _run(fn):
 
 
 def _with_graph(fn):
-    from robolab_ros.introspection.graph import GraphNode
+    from robolab_ros.ros.introspection.graph import GraphNode
     with GraphNode() as g:
         return fn(g)
 
@@ -46,7 +46,7 @@ def _spin_time(p):
 
 
 def _topic_parser():
-    from robolab_ros.introspection.topic import DEFAULT_WINDOW_SIZE
+    from robolab_ros.ros.introspection.topic import DEFAULT_WINDOW_SIZE
     p = _Parser(prog='robolab topic', description='ros2 topic verbs')
     sub = p.add_subparsers(dest='verb', metavar='{list,info,echo,hz,pub}')
     s = sub.add_parser('list', help='list topics')
@@ -89,7 +89,7 @@ def _topic_parser():
 
 def topic_main(argv):
     def go():
-        from robolab_ros.introspection import topic
+        from robolab_ros.ros.introspection import topic
         a = _topic_parser().parse_args(argv)
         if a.verb is None:
             raise InputError('topic needs a verb: list, info, echo, hz or pub')
@@ -128,7 +128,7 @@ def _node_parser():
 
 def node_main(argv):
     def go():
-        from robolab_ros.introspection import node
+        from robolab_ros.ros.introspection import node
         a = _node_parser().parse_args(argv)
         if a.verb is None:
             raise InputError('node needs a verb: list or info')
@@ -167,7 +167,7 @@ def _param_parser():
 
 def param_main(argv):
     def go():
-        from robolab_ros.introspection import param
+        from robolab_ros.ros.introspection import param
         a = _param_parser().parse_args(argv)
         if a.verb is None:
             raise InputError('param needs a verb: list, get, set, dump or load')
@@ -188,7 +188,7 @@ def param_main(argv):
 
 def doctor_main(argv):
     def go():
-        from robolab_ros.introspection import doctor
+        from robolab_ros.ros.introspection import doctor
         p = _Parser(prog='robolab doctor',
                     description='check the set-up a graph needs and say what to fix')
         p.add_argument('--timeout', type=float, default=10.0,

@@ -19,7 +19,7 @@ an empty section printing an empty line, as ``ros2 node info`` does.
 import sys
 from collections import Counter
 
-from robolab_ros.introspection.graph import is_hidden_name
+from robolab_ros.ros.introspection.graph import is_hidden_name
 
 
 def list_nodes(g, include_hidden=False, count=False, out=sys.stdout, err=sys.stderr):
