@@ -512,7 +512,9 @@ def test_live_stiffness_softer_deflects_more_bad_and_structural_values_refused(g
     assert d2 == pytest.approx(F / K2, rel=0.2)         # the new, not the refused, value
     # a late answer (the parameter calls run in the controller's executor) lets the plant
     # hold a torque one period longer: 0.055 N m per state in a fresh-clone CI run, 0.011 on
-    # a quiet machine; a torque step from the change itself would show well above 0.1 N m
+    # a quiet machine. The change is made at rest (error ~0), so this bounds the torque
+    # change to a late answer's; the bumpless rule itself is shown mid-move by the joint
+    # controller's live-kp test
     assert step < max(3.0 * rest, 0.1), 'the gain change stepped the torque command'
     assert code == 0, out[-2000:]
 
