@@ -7,6 +7,7 @@
     robolab plot KIND …              control-design plots (step, bode, nyquist, ...)
     robolab topic|node|param …       the ros2cli verbs (``robolab topic echo /joint_states``)
     robolab doctor                   check the set-up and say what to fix
+    robolab view [GRAPH] [TOPIC …]   a live Foxglove WebSocket bridge (port 8765)
 
 Argument errors, unknown graphs, nodes or parameters exit with code 2 and one line naming
 the bad value and listing the valid ones.
@@ -26,6 +27,7 @@ USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info|topic|node|
          f'  nodes: {", ".join(NODES)}')
 USAGE += ('\n  plots: robolab report BAG [-o DIR], '
           'robolab plot step|bode|nyquist|pzmap|profile|yaw-rate ...')
+USAGE += '\n  live view: robolab view [GRAPH] [TOPIC ...] [--port 8765]'
 
 
 def _error(msg):
@@ -72,6 +74,10 @@ def plot(argv):
     return importlib.import_module('robolab_ros.plotting.cli').main(argv)
 
 
+def view(argv):
+    return importlib.import_module('robolab_ros.ros.view').main(argv)
+
+
 def _introspection(name):
     def command(argv):
         return getattr(importlib.import_module('robolab_ros.ros.introspection.cli'),
@@ -81,7 +87,7 @@ def _introspection(name):
 
 COMMANDS = {'launch': launch, 'run': run, 'bag': bag}
 COMMANDS.update({name: _introspection(name) for name in ('topic', 'node', 'param', 'doctor')})
-COMMANDS.update(report=report, plot=plot)
+COMMANDS.update(report=report, plot=plot, view=view)
 
 
 def main(argv=None):
