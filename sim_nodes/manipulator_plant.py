@@ -58,7 +58,6 @@ same plant runs in-process for benchmarks and tuning.
 
 import random
 import sys
-from array import array
 import time
 
 import numpy as np
@@ -70,6 +69,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from robolab_ros.ros.cdr import JointStateWriter, read_float64_array
 from robolab_ros.ros.params import ParameterError, declare_all
 from robolab_ros.ros.runtime import run_node, running
 from robolab_ros.robots import resolve_urdf
@@ -390,8 +390,9 @@ class ManipulatorPlant(Node):
         self.clock_pub = self.create_publisher(Clock, CLOCK, CLOCK_QOS)
         self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
         self.ft_pub = self.create_publisher(WrenchStamped, FORCE_TORQUE, 10)
+        # commands and states as CDR bytes (ros/cdr.py): no Python message per period
         self.cmd_sub = self.create_subscription(
-            Float64MultiArray, COMMAND_TOPICS[self.interface], self._on_command, 10)
+            Float64MultiArray, COMMAND_TOPICS[self.interface], self._on_command, 10, raw=True)
         self.push_sub = self.create_subscription(WrenchStamped, EXTERNAL_WRENCH, self._on_push,
                                                  10)
         self.diag = NodeDiagnostics(self, report=self._report, timer=False)
@@ -400,7 +401,7 @@ class ManipulatorPlant(Node):
         self.step_timer = self.diag.tick_timer('step')
         # messages are filled in place (names and frame are set once)
         self.clock_msg = Clock()
-        self.js_msg = JointState(name=list(self.joints))
+        self.js_writer = JointStateWriter(self.joints)
         self.ft_msg = WrenchStamped()
         self.ft_msg.header.frame_id = self.sim.sensor_frame
         surface = 'no contact surface'
@@ -420,9 +421,9 @@ class ManipulatorPlant(Node):
         return self.sim.step_count
 
     # -- inputs ----------------------------------------------------------------------------
-    def _on_command(self, msg, source_ns=None):
+    def _on_command(self, raw, source_ns=None):
         self.answered = self.engaged = True
-        reason = self.sim.set_command(msg.data)
+        reason = self.sim.set_command(read_float64_array(raw))
         if reason is not None:
             self.diag.add('dropped commands (malformed)')
             self.get_logger().warn(f'dropped command: {reason}', throttle_duration_sec=1.0)
@@ -432,8 +433,8 @@ class ManipulatorPlant(Node):
 
     def _poll_commands(self):
         """Take every command waiting in the subscription's queue (the newest one wins)."""
-        for msg, info in _take_all(self.cmd_sub):
-            self._on_command(msg, info.get('source_timestamp'))
+        for raw, info in _take_all(self.cmd_sub):
+            self._on_command(raw, info.get('source_timestamp'))
 
     def _poll_pushes(self):
         for msg, _ in _take_all(self.push_sub):
@@ -486,16 +487,12 @@ class ManipulatorPlant(Node):
 
     def publish_state(self):
         q, v, measured_effort = self.sim.read_state_lists()
-        msg = self.js_msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = self.stamp()
-        # array('d') fields: the message setters skip their per-element checks
-        msg.position = array('d', q)
-        msg.velocity = array('d', v)
-        msg.effort = array('d', self.sim.applied if self.interface == 'effort' else
-                           measured_effort)
+        sec, nanosec = self.stamp()
+        raw = self.js_writer.encode(sec, nanosec, q, v, self.sim.applied
+                                    if self.interface == 'effort' else measured_effort)
         self.answered = False
         self.answers.state(self.sim.step_count, time.time_ns())
-        self.js_pub.publish(msg)
+        self.js_pub.publish(raw)
         self.rate_states.count()
 
     def loop(self, executor, keep_going=lambda: True):

@@ -37,6 +37,7 @@ from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.ros.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive, priority)
+from robolab_ros.ros.cdr import Float64ArrayWriter
 from robolab_ros.ros.conversions import seconds
 from robolab_ros.ros.joint_states import JointStateReader
 from robolab_ros.ros.runtime import run_node
@@ -181,7 +182,7 @@ class JointController(Node):
         self.rate_in = self.diag.rate('joint_states in')
         self.rate_out = self.diag.rate('commands out')
         self.tick_timer = self.diag.tick_timer('tick')
-        self.command = Float64MultiArray()
+        self.command = Float64ArrayWriter(n)
         if p.mode != 'joint':
             # idle: no subscription at all, so the plant's 500 Hz costs this node nothing
             self.get_logger().info(f'mode {p.mode!r}: the endpoint controller commands the '
@@ -189,7 +190,8 @@ class JointController(Node):
             return
         self.pub = self.create_publisher(Float64MultiArray,
                                          COMMAND_TOPICS[p.command_interface], 10)
-        self.create_subscription(JointState, JOINT_STATES, self._on_state, 1)
+        # raw: the state is read from its CDR bytes (ros/cdr.py), no Python message per tick
+        self.create_subscription(JointState, JOINT_STATES, self._on_state, 1, raw=True)
         self.create_subscription(JointTrajectory, JOINT_TRAJECTORY, self._on_trajectory, 10)
         if p.accept_goal_joints:
             self.create_subscription(JointState, GOAL_JOINTS, self._on_goal, 10)
@@ -281,10 +283,10 @@ class JointController(Node):
         self.get_logger().info(f'new goal {np.round(goal, 4).tolist()} in {T:.3f} s')
 
     # -- control tick ----------------------------------------------------------------------
-    def _on_state(self, msg):
+    def _on_state(self, raw):
         t0 = self.tick_timer.start()
         self.rate_in.count()
-        state = self.reader.read(msg)
+        state = self.reader.read_raw(raw)
         if state is None:
             self.diag.add('dropped joint states (malformed)')
             return
@@ -305,8 +307,8 @@ class JointController(Node):
         self.gaps.update(dt)
         # the law acts on the measured interval between the states (a late or lost tick
         # makes dt longer), never on the nominal period
-        self.command.data = self.law.update(sample.q, sample.qd, sample.qdd, q, qd, dt).tolist()
-        self.pub.publish(self.command)
+        self.pub.publish(self.command.encode(
+            self.law.update(sample.q, sample.qd, sample.qdd, q, qd, dt)))
         self.rate_out.count()
         self.tick_timer.stop(t0)
 
