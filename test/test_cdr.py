@@ -87,6 +87,9 @@ def test_a_changed_layout_is_read_by_rclpy_and_then_learnt():
         joint_state(IIWA, counts=(7, 6, 7)),                 # short velocity
         joint_state(IIWA[:6]),
         joint_state(IIWA, counts=(0, 0, 0)),
+        joint_state(IIWA, counts=(0, 7, 7)),
+        joint_state(IIWA, counts=(7, 0, 7)),
+        joint_state(IIWA, counts=(0, 0, 7)),
     ]
     for msg in changes:
         raw = serialize_message(msg)

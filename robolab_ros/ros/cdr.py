@@ -64,6 +64,12 @@ class JointStateLayout:
             off += 8 * count
         self.size = off
         self.fields = _merge(fields)
+        # the three arrays as slices of one float64 view that starts at the positions: the
+        # count and padding between two arrays are 8 bytes, one float64 of the view
+        start = next((at for at, c in zip(self.data_at, self.counts) if c), self.size)
+        self.slices = [slice((at - start) // 8, (at - start) // 8 + c) if c else slice(0, 0)
+                       for at, c in zip(self.data_at, self.counts)]
+        self.span = (start, (self.size - start) // 8)
 
     @staticmethod
     def _string(fields, off, text):
@@ -81,7 +87,12 @@ class JointStateLayout:
     def matches(self, raw):
         """Whether ``raw`` has this layout (bytes after ``size`` are ignored: rclpy sends
         a few when an array is empty)."""
-        return len(raw) >= self.size and all(raw[at:at + len(b)] == b for at, b in self.fields)
+        if len(raw) < self.size:
+            return False
+        for at, b in self.fields:
+            if raw[at:at + len(b)] != b:
+                return False
+        return True
 
     def template(self):
         """Bytes of this layout with every number 0 and every padding byte 0."""
@@ -115,9 +126,10 @@ class JointStateBytes:
         if layout is None or not layout.matches(raw):
             return self._learn(raw)
         sec, nanosec = _STAMP.unpack_from(raw, _BODY)
-        arrays = [np.frombuffer(raw, '<f8', c, at)
-                  for c, at in zip(layout.counts, layout.data_at)]
-        return (sec, nanosec, layout.names, *arrays)
+        start, count = layout.span
+        view = np.frombuffer(raw, '<f8', count, start)
+        p, v, e = layout.slices
+        return sec, nanosec, layout.names, view[p], view[v], view[e]
 
     def _learn(self, raw):
         msg = deserialize_message(raw, JointState)

@@ -38,7 +38,7 @@ class JointStateReader:
     def _checked(self, sec, nanosec, names, position, velocity_, effort_, velocity, effort):
         if names != self._names:
             try:
-                self._order = [names.index(j) for j in self.joints]
+                self._order = np.array([names.index(j) for j in self.joints], dtype=np.intp)
             except ValueError:
                 self._names = None
                 self.logger.warn(f'/joint_states names {list(names)} do not hold '
@@ -54,7 +54,7 @@ class JointStateReader:
                              f'{"each" if velocity else "positions"}',
                              throttle_duration_sec=1.0)
             return None
-        if not (np.all(np.isfinite(q)) and (qd is None or np.all(np.isfinite(qd)))):
+        if not (np.isfinite(q).all() and (qd is None or np.isfinite(qd).all())):
             self.logger.warn(f'/joint_states holds non-finite values: position {q.tolist()}'
                              + (f', velocity {qd.tolist()}' if velocity else ''),
                              throttle_duration_sec=1.0)
