@@ -14,9 +14,11 @@ from robolab_ros.trajectories.execution import (RawTrajectory, TrajectoryExecuto
 from robolab_ros.trajectories.generation import (PROFILES, GeneratorLimits,
                                                  TrajectoryGenerator, endpoint_motion,
                                                  from_moving_state)
+from robolab_ros.trajectories.limits import JointLimits, check_limits
 from robolab_ros.trajectories.planning import (PlanRejected, check_joint_goal, check_line,
-                                               check_pose, joint_path_waypoints,
-                                               plan_cartesian, retreat_via_candidates)
+                                               check_pose, ik_waypoints, joint_path_waypoints,
+                                               plan_cartesian, plan_joint_space,
+                                               retreat_via_candidates)
 
 READY = np.array(IIWA_READY)
 GOAL = np.array([0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5])
@@ -278,3 +280,119 @@ def test_joint_goal_trajectory_is_the_cubic_within_the_limits(iiwa):
     with pytest.raises(PlanRejected, match='outside its limits'):
         joint_goal_trajectory(['lbr_iiwa_joint_1'], [4.0], IIWA_JOINTS, READY, np.ones(7),
                               np.ones(7), iiwa.lower, iiwa.upper)
+
+
+# --------------------------------------------------------------------------- via points
+
+VIAS = np.array([[0.3, 0.8, -0.2, -1.1, 0.2, 0.9, 0.3],
+                 [0.1, 0.4, 0.3, -1.4, -0.2, 0.6, -0.3],
+                 [-0.3, 0.6, 0.1, -1.0, 0.1, 1.0, 0.2]])
+
+
+def closest_approach(q, via):
+    """Smallest distance (rad, largest joint) of the samples ``q`` to ``via`` and its index."""
+    d = np.abs(q - via).max(axis=1)
+    i = int(np.argmin(d))
+    return float(d[i]), i
+
+
+def test_via_path_passes_every_waypoint_without_stopping_within_the_limits(iiwa):
+    g = TrajectoryGenerator(iiwa, limits(), 'scurve')
+    g.start_state(0.0, READY)
+    plan = g.plan_joints(1.0, READY, VIAS, through=True)
+    assert len(plan.pieces) == 1 and 'via path through 3 waypoint(s)' in plan.description
+    # the published points, executed at the control tick as the joint controller does
+    fine = 2e-4      # s: samples at most V * fine / 2 = 0.1 mrad from any instant
+    ticks = np.arange(1.0, plan.t_end + 0.1, fine)
+    q, qd, qdd = commanded_stream([(1.0, plan)], ticks)
+    for k, via in enumerate(VIAS[:-1]):
+        d, i = closest_approach(q, via)
+        assert d < V * fine / 2, (k, d)                        # passes the via
+        assert np.linalg.norm(qd[i]) > 0.2, (k, qd[i])        # moving there
+    np.testing.assert_allclose(q[-1], VIAS[-1], atol=1e-9)
+    np.testing.assert_allclose(qd[-1], 0.0, atol=1e-9)
+    assert np.abs(qd).max() <= V * (1 + 1e-6) and np.abs(qdd).max() <= A * (1 + 1e-6)
+    assert np.all(q >= iiwa.lower) and np.all(q <= iiwa.upper)
+    # never at rest between the start and the end: it does not stop at the vias
+    inside = (ticks > plan.t_start + 0.05) & (ticks < plan.t_end - 0.05)
+    assert np.linalg.norm(qd[inside], axis=1).min() > 1e-3
+    # faster than stopping at every waypoint with quintics (the same polynomial order) in
+    # the same limits (here 3.61 s against 4.19 s; the time-optimal S-curves that stop take
+    # 3.53 s: the spline is smooth, not bang-bang in jerk)
+    stops = TrajectoryGenerator(iiwa, limits(), 'quintic')
+    stops.start_state(0.0, READY)
+    assert plan.duration < 0.9 * stops.plan_joints(1.0, READY, VIAS).duration
+
+
+def test_via_path_from_a_moving_state_comes_to_rest_then_passes_the_vias(iiwa):
+    g = TrajectoryGenerator(iiwa, limits(), 'scurve')
+    g.start_state(0.0, READY)
+    g.accept(g.plan_joints(0.0, READY, [GOAL]))
+    t_new = 0.5 * g.plan.duration
+    q_c, qd_c, qdd_c = g.commanded(t_new)
+    plan = g.plan_joints(t_new, q_c, VIAS, through=True)
+    assert len(plan.pieces) == 2
+    np.testing.assert_allclose(plan.sample(t_new)[1], qd_c, atol=1e-9)
+    np.testing.assert_allclose(plan.sample(t_new)[2], qdd_c, atol=1e-6)
+    np.testing.assert_allclose(plan.sample(plan.t_end)[0], VIAS[-1], atol=1e-12)
+
+
+def test_via_path_overshooting_a_joint_limit_is_rejected(iiwa):
+    g = TrajectoryGenerator(iiwa, limits(), 'scurve')
+    g.start_state(0.0, READY)
+    up = iiwa.upper[3]
+    vias = np.tile(READY, (2, 1))
+    vias[0, 3], vias[1, 3] = up, up - 0.5      # at the limit, then back: the spline overshoots
+    with pytest.raises(PlanRejected, match=r'via path through 2 waypoint\(s\): '
+                                           r'lbr_iiwa_joint_4: position .* above the upper'):
+        g.plan_joints(0.0, READY, vias, through=True)
+
+
+def pin_fk(q):
+    """Endpoint pose by pinocchio directly (not through RobotModel.fk)."""
+    import pinocchio as pin
+    from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
+    model = pin.buildModelFromUrdf(iiwa_urdf_path())
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
+    return data.oMf[model.getFrameId(IIWA_TIP_FRAME)].homogeneous
+
+
+def test_ik_waypoints_chain_the_poses_and_name_an_unreachable_one(iiwa):
+    poses = [iiwa.fk(v) for v in VIAS]
+    w = ik_waypoints(iiwa, READY, poses)
+    for T, q in zip(poses, w):
+        np.testing.assert_allclose(pin_fk(q), T, atol=2e-6)
+        assert np.all(q >= iiwa.lower) and np.all(q <= iiwa.upper)
+    # seeded with the solution before: each waypoint near the configuration it came from
+    assert np.abs(np.diff(np.vstack([READY, w]), axis=0)).max() < 1.0
+    far = shifted(np.eye(4), [2.0, 0.0, 0.5])
+    with pytest.raises(PlanRejected, match=r'pose 1 at \[2.0, 0.0, 0.5\] m is unreachable'):
+        ik_waypoints(iiwa, READY, [poses[0], far])
+
+
+def test_pose_goal_in_joint_space_is_ik_at_the_goal_and_a_synchronised_profile(iiwa):
+    T0 = iiwa.fk(READY)
+    Tg = shifted(T0, [-0.1, 0.15, -0.05])
+    Tg[:3, :3] = rotations.rot_z(0.2) @ T0[:3, :3]
+    q_goal, text = plan_joint_space(iiwa, READY, Tg)
+    assert 'joint-space move' in text
+    np.testing.assert_allclose(pin_fk(q_goal), Tg, atol=2e-6)   # IK against pinocchio's FK
+    assert np.abs(q_goal - READY).max() < 0.6                  # the branch of the start
+    for profile in PROFILES:
+        g = TrajectoryGenerator(iiwa, limits(), profile)
+        g.start_state(0.0, READY)
+        plan = g.plan_joints(0.0, READY, [q_goal])
+        prof = plan.pieces[0].profile
+        T = prof.duration
+        check_limits(prof, JointLimits(lower=iiwa.lower, upper=iiwa.upper, velocity=V,
+                                       acceleration=A))
+        # every joint that moves starts together and arrives together, at T
+        moving = np.abs(q_goal - READY) > 1e-6
+        q_late, qd_late, _ = prof.sample(0.98 * T)
+        q_early, qd_early, _ = prof.sample(0.02 * T)
+        assert np.all(np.abs(qd_late[moving]) > 0) and np.all(np.abs(qd_early[moving]) > 0)
+        np.testing.assert_allclose(prof.sample(T)[0], q_goal, atol=1e-12)
+        assert np.all(np.abs(q_late - q_goal)[moving] > 1e-9)   # none arrived early
+        # the endpoint reaches the pose (FK by pinocchio), not along the straight line
+        np.testing.assert_allclose(pin_fk(plan.sample(plan.t_end)[0]), Tg, atol=2e-6)

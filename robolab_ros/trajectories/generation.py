@@ -11,6 +11,12 @@ commanded motion never jumps:
   is reached by the shortest quintic that starts with the commanded position, velocity and
   acceleration (:meth:`QuinticProfile.from_limits` with ``v0, a0``): no step in position,
   velocity or acceleration;
+- **via path** (joint waypoints passed without stopping): from rest, the quintic spline
+  through every waypoint (:func:`robolab_ros.trajectories.via.timed_via_spline`), velocity
+  and acceleration matched at each (L8), at rest at the last, time-scaled until the
+  tightest velocity, acceleration or jerk limit is just met and checked against the
+  position limits; from a moving state the motion first comes to rest at its stopping
+  point (as for a Cartesian path);
 - **Cartesian path** (poses): straight lines (8) from the commanded endpoint pose through
   each pose, the path parameter timed by the configured profile within the linear and
   angular limits, the orientation by SLERP (8.27), IK at every sample seeded with the previous
@@ -43,6 +49,7 @@ from robolab_ros.trajectories.planning import PlanRejected
 from robolab_ros.trajectories.profiles import (CubicProfile, QuinticProfile,
                                                TrapezoidalProfile)
 from robolab_ros.trajectories.scurve import SCurveProfile
+from robolab_ros.trajectories.via import timed_via_spline
 
 PROFILES = ('scurve', 'quintic', 'cubic', 'trapezoidal')
 REST_TOL = 1e-9      # |qd| (rad/s) and |qdd| (rad/s^2) below this count as rest
@@ -328,9 +335,23 @@ class TrajectoryGenerator:
     def _moving(qd, qdd):
         return bool(np.any(np.abs(qd) > REST_TOL) or np.any(np.abs(qdd) > REST_TOL))
 
-    def plan_joints(self, t, q_measured, waypoints, t_measured=None):
+    def _come_to_rest(self, q, qd, qdd):
+        """[] at rest; else the quintic to the stopping point as a first piece."""
+        if not self._moving(qd, qdd):
+            return [], q
+        stop = from_moving_state(q, qd, qdd, stopping_point(q, qd, self.limits), self.limits)
+        return [_JointPiece(stop, 0.0)], stop.sample(stop.duration)[0]
+
+    def plan_joints(self, t, q_measured, waypoints, t_measured=None, through=False):
         """Plan through joint ``waypoints`` (k, n) rad from the commanded state at ``t`` (s);
         ``q_measured`` at ``t_measured`` (see :meth:`start_state`).
+
+        ``through``: pass the waypoints without stopping (a via path): from rest (a moving
+        start first comes to rest at its stopping point) the quintic spline of
+        :func:`~robolab_ros.trajectories.via.timed_via_spline` through every waypoint, at
+        rest at the last, within the velocity, acceleration, jerk and position limits
+        (``PlanRejected`` when it would leave the position limits between two waypoints).
+        Otherwise each waypoint is reached at rest.
 
         Returns the :class:`Plan` (not yet active: :meth:`accept` it)."""
         w = np.atleast_2d(np.asarray(waypoints, dtype=float))
@@ -338,6 +359,10 @@ class TrajectoryGenerator:
             raise PlanRejected(f'joint path has shape {w.shape} or non-finite values; expected '
                                f'finite (k, {self.n}) rad')
         q, qd, qdd = self.start_state(t, q_measured, t_measured)
+        if through:
+            pieces, q = self._come_to_rest(q, qd, qdd)
+            return self._via_plan(t, pieces, np.vstack([q, w]), f'via path through {len(w)} '
+                                  'waypoint(s)')
         pieces, t0 = [], 0.0
         for i, goal in enumerate(w):
             if i == 0 and self._moving(qd, qdd):
@@ -348,6 +373,18 @@ class TrajectoryGenerator:
             t0 += prof.duration
             q, qd, qdd = goal, np.zeros(self.n), np.zeros(self.n)
         return Plan(t, pieces, f'joint path through {len(w)} waypoint(s), {t0:.3f} s')
+
+    def _via_plan(self, t, pieces, vias, what):
+        """A plan of ``pieces`` (a stop, or nothing) then the via spline through ``vias``."""
+        lim, m = self.limits, self.model
+        try:
+            spline = timed_via_spline(vias, lim.velocity, lim.acceleration, lim.jerk,
+                                      lower=m.lower, upper=m.upper, joint_names=m.joint_names)
+        except InputError as exc:      # LimitViolation included
+            raise PlanRejected(f'{what}: {exc}') from exc
+        t0 = pieces[-1].duration if pieces else 0.0
+        pieces.append(_JointPiece(spline, t0))
+        return Plan(t, pieces, f'{what}, {t0 + spline.duration:.3f} s')
 
     def _line(self, T_a, T_b, duration=None):
         (v, a, j), (w, dw, ddw) = self.limits.linear, self.limits.angular
@@ -390,13 +427,8 @@ class TrajectoryGenerator:
         """Plan straight lines from the commanded endpoint pose through ``poses`` (each 4x4,
         base frame) at ``t`` (s). Returns the :class:`Plan` (not yet active)."""
         q, qd, qdd = self.start_state(t, q_measured, t_measured)
-        pieces, t0 = [], 0.0
-        if self._moving(qd, qdd):
-            stop = from_moving_state(q, qd, qdd, stopping_point(q, qd, self.limits),
-                                     self.limits)
-            pieces.append(_JointPiece(stop, 0.0))
-            t0 = stop.duration
-            q = stop.sample(stop.duration)[0]
+        pieces, q = self._come_to_rest(q, qd, qdd)
+        t0 = pieces[0].duration if pieces else 0.0
         T_a = self.model.fk(q)
         for T_b in poses:
             piece, q = self._line_piece(T_a, np.asarray(T_b, dtype=float), q, t0)

@@ -28,14 +28,15 @@ RESEND_PERIOD_S = 0.05  # s of graph time between copies of a trajectory before 
 
 @dataclass
 class JointPath:
-    """Untimed joint waypoints: ``names`` (a subset of the joints) and rows of positions.
-    Build it with :meth:`checked`."""
+    """Untimed joint waypoints: ``names`` (a subset of the joints) and rows of positions;
+    ``through``: passed without stopping (a via path). Build it with :meth:`checked`."""
 
     names: list
     rows: object
+    through: bool = False
 
     @classmethod
-    def checked(cls, names, rows, joints):
+    def checked(cls, names, rows, joints, through=False):
         """Raises PlanRejected naming the field: names not distinct joints of ``joints``,
         no rows, or a row that is not one finite position per name."""
         names = list(names)
@@ -52,7 +53,7 @@ class JointPath:
                 raise PlanRejected(f'points[{i}].positions {pos.tolist()}: expected '
                                    f'{len(names)} finite values')
             out.append(pos)
-        return cls(names, np.array(out))
+        return cls(names, np.array(out), through)
 
 
 @dataclass
@@ -155,7 +156,8 @@ class HandOver:
                 q_cmd = self.gen.start_state(t_start, self.q, self.t)[0]
                 waypoints = joint_path_waypoints(self.path.names, self.path.rows, self.joints,
                                                  q_cmd)
-                plan = self.gen.plan_joints(t_start, self.q, waypoints, self.t)
+                plan = self.gen.plan_joints(t_start, self.q, waypoints, self.t,
+                                            through=self.path.through)
             else:
                 plan = self.gen.plan_poses(t_start, self.q, self.path.poses, self.t)
         except (PlanRejected, InputError) as exc:

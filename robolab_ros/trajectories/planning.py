@@ -16,6 +16,16 @@ no consideration for time" (L8). Timing is the trajectory generator's job
   through a point halfway in azimuth, at the mean radius and height (then higher), carrying
   the tool orientation round with it, and each of the two lines is checked the same way.
 
+- A pose goal planned in joint space (``pose_interpolation: joint``,
+  :func:`plan_joint_space`): "IK is only needed for determining joint angles at the start and
+  end points" (L8): IK at the goal, seeded with the current position so the solution stays
+  on the arm's branch; the goal becomes a joint path of one waypoint, which the generator
+  times as a synchronised joint profile (every joint starts and finishes together). The
+  endpoint then moves on a curve, not a line.
+- Via points (:func:`ik_waypoints`): a path of poses becomes joint waypoints by IK at each
+  pose, seeded with the solution at the pose before, which the generator passes through
+  without stopping (L8 "xyz waypoints, IK, joint space trajectory").
+
 Every rejection is a :class:`PlanRejected` whose message is the one log line the planner
 prints: what was wrong, with numbers.
 """
@@ -291,3 +301,78 @@ def joint_path_waypoints(names, positions, joints, hold):
         out[:, joints.index(name)] = pos[:, c]
     return out
 
+
+
+POSE_INTERPOLATIONS = ('cartesian', 'joint')   # how a pose goal is planned
+GOAL_IK_TOL = 1e-6   # m and rad: IK at a goal or via pose is the goal itself, not a check
+
+
+def ik_waypoints(model, q_start, poses, *, tol=GOAL_IK_TOL, seeds=8, max_iter=200):
+    """Joint waypoints for endpoint ``poses`` by IK at each (L8: "IK is only needed for
+    determining joint angles at the start and end points"), the damped least squares
+    (4.13)/(4.14) of :func:`robolab_ros.manipulator.ik.solve_ik`.
+
+    Each pose is seeded with the solution at the pose before (the first with ``q_start``),
+    so consecutive waypoints stay on one IK branch; ``seeds`` random seeds are tried only
+    when that seed does not converge. The solutions are inside the joint limits (the IK
+    keeps them there).
+
+    Parameters
+    ----------
+    model : RobotModel
+    q_start : array (n,)
+        Current joint positions (rad).
+    poses : sequence of array (4, 4)
+        Endpoint poses in the base frame.
+    tol : float
+        IK tolerance on the position (m) and the orientation (rad) error.
+    seeds : int
+        Random IK seeds after the chained one.
+    max_iter : int
+        Iterations per seed.
+
+    Returns
+    -------
+    ndarray (k, n)
+        One joint waypoint per pose (rad).
+
+    Raises
+    ------
+    PlanRejected
+        A pose is unreachable; the message names it, its position and the IK residual.
+    """
+    prev = np.asarray(q_start, dtype=float)
+    out = []
+    for i, T in enumerate(poses):
+        T = np.asarray(T, dtype=float)
+        res = solve_ik(model, T, prev, seeds=seeds, tol=tol, max_iter=max_iter)
+        if not res.success:
+            raise PlanRejected(f'pose {i} at {np.round(T[:3, 3], 4).tolist()} m is unreachable: '
+                               f'IK position error {res.position_error:.3g} m, orientation '
+                               f'error {res.orientation_error:.3g} rad from the best of '
+                               f'{res.attempts} seeds')
+        prev = np.asarray(res.q, dtype=float)
+        out.append(prev)
+    return np.array(out)
+
+
+def plan_joint_space(model, q_start, T_goal, *, tol=GOAL_IK_TOL, seeds=8):
+    """A pose goal planned in joint space: the IK solution at ``T_goal`` (4x4, base frame)
+    nearest the branch of ``q_start`` (rad), see :func:`ik_waypoints`. Its synchronised
+    joint profile is the trajectory generator's (every joint starts and finishes together).
+
+    Returns
+    -------
+    (ndarray (n,), str)
+        The goal joint positions (rad) and a summary for the log.
+
+    Raises
+    ------
+    PlanRejected
+        The goal is unreachable.
+    """
+    q_goal = ik_waypoints(model, q_start, [T_goal], tol=tol, seeds=seeds)[0]
+    move = float(np.abs(q_goal - np.asarray(q_start, dtype=float)).max())
+    p_goal = np.round(np.asarray(T_goal, dtype=float)[:3, 3], 4).tolist()
+    return q_goal, f'joint-space move to {p_goal} m (IK at the goal; largest joint move ' \
+                   f'{move:.3f} rad)'

@@ -1,5 +1,6 @@
 """Trajectories through via points (L8): cubic segments with given or heuristic via
-velocities, a cubic spline with continuous acceleration, and an approximating B-spline.
+velocities, a cubic spline with continuous acceleration, a quintic spline at rest at both
+ends, and an approximating B-spline.
 
 All take via times ``t_via`` (m+1,), strictly increasing from 0 s, and via positions
 ``q_via`` (m+1, n) (or (m+1,) for one joint), and share the sampler interface of
@@ -7,6 +8,9 @@ All take via times ``t_via`` (m+1,), strictly increasing from 0 s, and via posit
 with :func:`via_times_from_limits`), then build the curve, then
 :meth:`~robolab_ros.trajectories.profiles.PiecewisePolynomial.fit_to_limits` if the curve
 overshoots the limits between via points.
+
+A path through via points without stopping, timed within the joint limits, is
+:func:`timed_via_spline` (the trajectory generator's via paths).
 
 Example
 -------
@@ -16,10 +20,11 @@ Example
 """
 
 import numpy as np
-from scipy.interpolate import BSpline
+from scipy.interpolate import BSpline, make_interp_spline
 from scipy.linalg import solve_banded
 
 from robolab_ros.errors import DimensionError, InputError
+from robolab_ros.trajectories.limits import JointLimits, check_limits
 from robolab_ros.trajectories.profiles import (PiecewisePolynomial, positive_per_joint,
                                                cubic_coefficients, trapezoidal_minimum_time)
 
@@ -47,6 +52,20 @@ def _boundary(name, v, n):
     if not np.all(np.isfinite(a)):
         raise InputError(f'{name} must be finite; got {a.tolist()}')
     return np.broadcast_to(a, (n,)).astype(float)
+
+
+def _piecewise_form(spline):
+    """(breaks (n, m+1), coeffs (n, m, k+1)) of a vector-valued scipy BSpline of degree k:
+    the Taylor coefficients at the left end of each knot span."""
+    k = spline.k
+    b = np.unique(spline.t)
+    n = int(np.prod(spline.c.shape[1:]))
+    coeffs = np.empty((n, b.size - 1, k + 1))
+    fact = 1.0
+    for p in range(k + 1):
+        fact = fact * max(p, 1)
+        coeffs[:, :, p] = (spline(b[:-1], nu=p).reshape(b.size - 1, n) / fact).T
+    return np.tile(b, (n, 1)), coeffs
 
 
 class ViaCubic(PiecewisePolynomial):
@@ -155,6 +174,39 @@ class ViaSpline(ViaCubic):
         super().__init__(t_via, q_via, spline_via_velocities(t_via, q_via, v_start, v_end))
 
 
+class ViaQuinticSpline(PiecewisePolynomial):
+    """Quintic spline through the via points, at rest (velocity and acceleration zero) at
+    the first and the last: the via-point form of the notes' 5th-order polynomial after
+    (8.10) ("match our velocities and accelerations at each point", L8).
+
+    Position and its first four derivatives are continuous at every interior via (C4), so
+    acceleration and jerk have no steps there; unlike the clamped cubic :class:`ViaSpline`
+    the accelerations are zero at both ends, so a motion from rest and to rest has no
+    acceleration step either. With two via points it is the rest-to-rest quintic.
+
+    Parameters
+    ----------
+    t_via : array (m+1,)
+        Via times (s), strictly increasing from 0.
+    q_via : array (m+1, n) or (m+1,)
+        Via positions (rad).
+
+    Attributes
+    ----------
+    t_via, q_via : ndarray
+        The via times and positions.
+    """
+
+    def __init__(self, t_via, q_via):
+        t, q, squeeze = _via_arrays(t_via, q_via)
+        zero = np.zeros(q.shape[1])
+        rest = [(1, zero), (2, zero)]
+        spline = make_interp_spline(t, q, k=5, axis=0, bc_type=(rest, rest))
+        super().__init__(*_piecewise_form(spline), squeeze=squeeze)
+        self.t_via = t
+        self.q_via = q[:, 0] if squeeze else q
+
+
 class BSplineApproximation(PiecewisePolynomial):
     """Clamped B-spline with the via points as control points: it starts and ends at the
     first and last via at rest and passes near, not through, the interior vias (L8).
@@ -189,7 +241,7 @@ class BSplineApproximation(PiecewisePolynomial):
         k = int(degree)
         if k < 2 or k > 5:
             raise InputError(f'degree must be 2..5; got {degree}')
-        m, n = t.size - 1, q.shape[1]
+        m = t.size - 1
         T = t[-1]
         ctrl = np.vstack([np.repeat(q[:1], k, axis=0), q[1:-1], np.repeat(q[-1:], k, axis=0)])
         n_ctrl = ctrl.shape[0]
@@ -198,14 +250,7 @@ class BSplineApproximation(PiecewisePolynomial):
         interior = np.interp(frac, np.arange(m + 1), t)
         knots = np.concatenate([np.zeros(k + 1), interior, np.full(k + 1, T)])
         self.spline = BSpline(knots, ctrl, k)
-        # piecewise-polynomial form: Taylor coefficients at the left end of each knot span
-        b = np.unique(knots)
-        coeffs = np.empty((n, b.size - 1, k + 1))
-        fact = 1.0
-        for p in range(k + 1):
-            fact = fact * max(p, 1)
-            coeffs[:, :, p] = (self.spline(b[:-1], nu=p) / fact).T
-        super().__init__(np.tile(b, (n, 1)), coeffs, squeeze=squeeze)
+        super().__init__(*_piecewise_form(self.spline), squeeze=squeeze)
         dev = self.spline(t) - q
         self.deviations = dev[:, 0] if squeeze else dev
         flat = np.abs(dev).max(axis=1)
@@ -237,3 +282,72 @@ def via_times_from_limits(q_via, v_max, a_max):
     v, a = positive_per_joint('v_max', v_max, n), positive_per_joint('a_max', a_max, n)
     seg = trapezoidal_minimum_time(np.diff(q2, axis=0), v, a).max(axis=1)
     return np.concatenate([[0.0], np.cumsum(np.maximum(seg, 1e-3))])
+
+
+def distinct_vias(q_via, tol=1e-9):
+    """The via points without repeats: a via within ``tol`` (rad, every joint) of the one
+    before it is dropped (a zero-length segment would force a 1 ms segment on the spline and
+    slow the whole path down). Returns an (m+1, n) array."""
+    q = np.atleast_2d(np.asarray(q_via, dtype=float))
+    keep = np.concatenate([[True], np.abs(np.diff(q, axis=0)).max(axis=1) > tol])
+    return q[keep]
+
+
+def timed_via_spline(q_via, v_max, a_max, j_max=None, *, lower=None, upper=None,
+                     joint_names=None):
+    """Through every via point without stopping, at rest at the first and the last, as fast
+    as the tightest joint limit allows (L8 "match our velocities and accelerations at each
+    point").
+
+    The path is the quintic spline of :class:`ViaQuinticSpline` (velocities and
+    accelerations matched at every interior via, zero at both ends), on the via times of
+    :func:`via_times_from_limits`, then time-scaled so the tightest of the velocity,
+    acceleration and jerk limits is just met
+    (:meth:`~robolab_ros.trajectories.profiles.PiecewisePolynomial.fit_to_limits`); time
+    scaling keeps the path and the rest at both ends. Between the vias a cubic spline may
+    overshoot; the position range is checked against ``lower`` / ``upper`` exactly.
+
+    Parameters
+    ----------
+    q_via : array (m+1, n)
+        Via positions (rad), the start first; repeated consecutive vias are dropped
+        (:func:`distinct_vias`).
+    v_max, a_max : float or array (n,)
+        Velocity (rad/s) and acceleration (rad/s^2) limits.
+    j_max : float or array (n,), optional
+        Jerk limit (rad/s^3).
+    lower, upper : array (n,), optional
+        Position limits (rad), checked on the whole spline.
+    joint_names : sequence of str, optional
+        For the messages.
+
+    Returns
+    -------
+    PiecewisePolynomial
+        q(t) on [0, duration]; ``breakpoints`` are the via times.
+
+    Raises
+    ------
+    LimitViolation
+        The spline leaves the position limits between two vias.
+    InputError
+        Fewer than two distinct vias, or bad limits.
+
+    Example
+    -------
+    >>> p = timed_via_spline([[0.0], [1.0], [0.5]], v_max=1.0, a_max=2.0)
+    >>> q, qd, qdd = p.sample(p.breakpoints[1])     # passes the via, moving (reverses after)
+    >>> float(q[0]), round(float(qd[0]), 4), round(float(p.extrema(2)[0][0]), 9)  # a_max met
+    (1.0, -0.1633, 2.0)
+    """
+    q = distinct_vias(q_via)
+    if q.shape[0] < 2:
+        raise InputError(f'a via path needs two distinct via points; got {q.shape[0]}')
+    n = q.shape[1]
+    v = positive_per_joint('v_max', v_max, n)
+    a = positive_per_joint('a_max', a_max, n)
+    j = None if j_max is None else positive_per_joint('j_max', j_max, n)
+    spline = ViaQuinticSpline(via_times_from_limits(q, v, a), q).fit_to_limits(v, a, j)
+    if lower is not None or upper is not None:
+        check_limits(spline, JointLimits(lower=lower, upper=upper), joint_names=joint_names)
+    return spline
