@@ -18,6 +18,14 @@ Mirrors joint_state_broadcaster + forward_command_controller + force_torque_sens
     torques act, and so do gravity and every push: the arm moves when pushed unless the
     controller holds it.
 
+  With ``motor_loop: finite`` the motors are the loops of the notes with finite gains, as a
+  real arm's are (:meth:`ManipulatorSim._build_motor_loops`): the position (velocity) servo
+  (3.3) is a PD (P) of bandwidth ``servo_bandwidth`` per joint, so the arm gives way under
+  gravity and pushes by K^-1 tau instead of being held rigidly; the torque-controlled motor's
+  current loop (3.4) makes the applied torque lag the command (``current_loop_bandwidth``);
+  every motor torque saturates at ``motor_torque_fraction`` of the effort limit, and
+  ``/joint_states`` effort is the torque the loops apply.
+
 - ``/force_torque_sensor_broadcaster/wrench`` (geometry_msgs/WrenchStamped): a wrist
   force/torque sensor in the frame of link ``ft_sensor_frame`` (``header.frame_id``), about
   that frame's origin. Sign convention: **the wrench the environment exerts on the tool** (on
@@ -157,10 +165,12 @@ class ManipulatorSim:
                               jointDamping=0.0)
         for j, q0 in zip(self.idx, p.initial_positions):
             pb.resetJointState(self.robot, j, q0, 0.0)
-        if self.interface == 'effort':
+        self.finite = p.motor_loop == 'finite'
+        if self.interface == 'effort' or self.finite:
             # Disable the default velocity motors so commanded torques and gravity act.
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.VELOCITY_CONTROL,
                                          forces=[0.0] * n)
+        self._build_motor_loops(n)
         self.applied = np.zeros(n)
         self._torques = [0.0] * n
         self._zeros = [0.0] * n
@@ -169,6 +179,31 @@ class ManipulatorSim:
         self._forces = self.effort_limit.tolist()
         self._motors_dirty = True
         self.surface = self._build_surface() if p.contact_surface else None
+
+    def _build_motor_loops(self, n):
+        """Gains of the finite motor loops (``motor_loop: finite``), per joint.
+
+        The servo of a position-controlled motor (3.3) is a PD on the joint: stiffness
+        K_j = M_jj omega_s^2 and damping D_j = 2 zeta M_jj omega_s, with M_jj the diagonal of
+        the mass matrix at ``initial_positions``, so every joint has the bandwidth
+        ``servo_bandwidth``; a velocity-controlled one is the P of D_j on the velocity error.
+        The current loop of a torque-controlled motor (3.4) makes the motor torque follow the
+        command as a first-order lag of bandwidth ``current_loop_bandwidth``, exact over one
+        step. Every motor torque saturates at ``motor_torque_fraction`` of the URDF's effort
+        limit.
+        """
+        p, pb = self.p, self.pb
+        movable = [j for j in range(pb.getNumJoints(self.robot))
+                   if pb.getJointInfo(self.robot, j)[2] != pybullet.JOINT_FIXED]
+        q_all = [s[0] for s in pb.getJointStates(self.robot, movable)]
+        m = np.array(pb.calculateMassMatrix(self.robot, q_all))
+        m_diag = np.array([m[k, k] for k in (movable.index(j) for j in self.idx)])
+        w, zeta = p.servo_bandwidth, p.servo_damping_ratio
+        self.servo_stiffness = m_diag * w * w
+        self.servo_damping = 2.0 * zeta * m_diag * w
+        self.current_alpha = 1.0 - np.exp(-p.current_loop_bandwidth * p.time_step)
+        self.motor_limit = self.effort_limit * p.motor_torque_fraction
+        self.motor_torque = np.zeros(n)      # what the finite loops apply, N m
 
     @staticmethod
     def _descends(j, root, parents):
@@ -267,17 +302,15 @@ class ManipulatorSim:
             self.hold_q = self.read_state()[0]
             self._motors_dirty = True
             self.warn(f'no valid command for {p.command_timeout} s: holding position')
+        if self.finite:
+            return self._apply_finite()
         if self.interface == 'effort':
             if self.holding:
                 # Gravity-compensated PD hold, weighted by the mass matrix so that the
                 # light wrist joints stay stable at a 1 ms step.
                 q, v, _ = self.read_state()
-                qs = q.tolist()
-                g = np.array(pb.calculateInverseDynamics(self.robot, qs, self._zeros,
-                                                         self._zeros))
-                m = np.array(pb.calculateMassMatrix(self.robot, qs))
-                tau = g + m @ (p.hold_kp * (self.hold_q - q) - p.hold_kd * v)
-                self.applied = np.clip(tau, -self.effort_limit, self.effort_limit)
+                self.applied = np.clip(self._effort_hold(q, v), -self.effort_limit,
+                                       self.effort_limit)
                 self._torques = self.applied.tolist()
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.TORQUE_CONTROL,
                                          forces=self._torques)
@@ -299,6 +332,34 @@ class ManipulatorSim:
                                          targetVelocities=self.command.tolist(),
                                          velocityGains=self._velocity_gains,
                                          forces=self._forces)
+
+    def _effort_hold(self, q, v):
+        """Effort-mode hold: gravity-compensated PD weighted by the mass matrix."""
+        p, pb = self.p, self.pb
+        qs = q.tolist()
+        g = np.array(pb.calculateInverseDynamics(self.robot, qs, self._zeros, self._zeros))
+        m = np.array(pb.calculateMassMatrix(self.robot, qs))
+        return g + m @ (p.hold_kp * (self.hold_q - q) - p.hold_kd * v)
+
+    def _apply_finite(self):
+        """The motor loops of §3.3 with finite gains: torques, every step."""
+        q, v, _ = self.read_state()
+        if self.interface == 'effort':
+            if self.holding:
+                self.applied = np.clip(self._effort_hold(q, v), -self.effort_limit,
+                                       self.effort_limit)
+            # (3.4): the current loop I = K (tau_c - tau_m) settles the motor torque on the
+            # command as a first-order lag (bandwidth current_loop_bandwidth)
+            tau = self.motor_torque + self.current_alpha * (self.applied - self.motor_torque)
+        elif self.holding or self.interface == 'position':
+            # (3.3): I = K (q_c - q_m), with the motor's damping on the measured velocity
+            target = self.hold_q if self.holding else self.command
+            tau = self.servo_stiffness * (target - q) - self.servo_damping * v
+        else:
+            tau = self.servo_damping * (self.command - v)
+        self.motor_torque = np.clip(tau, -self.motor_limit, self.motor_limit)
+        self.pb.setJointMotorControlArray(self.robot, self.idx, pybullet.TORQUE_CONTROL,
+                                          forces=self.motor_torque.tolist())
 
     # -- the step --------------------------------------------------------------------------
     def step(self):
@@ -488,8 +549,10 @@ class ManipulatorPlant(Node):
     def publish_state(self):
         q, v, measured_effort = self.sim.read_state_lists()
         sec, nanosec = self.stamp()
-        raw = self.js_writer.encode(sec, nanosec, q, v, self.sim.applied
-                                    if self.interface == 'effort' else measured_effort)
+        sim = self.sim
+        effort = (sim.motor_torque if sim.finite else
+                  sim.applied if self.interface == 'effort' else measured_effort)
+        raw = self.js_writer.encode(sec, nanosec, q, v, effort)
         self.answered = False
         self.answers.state(self.sim.step_count, time.time_ns())
         self.js_pub.publish(raw)

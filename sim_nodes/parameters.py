@@ -46,6 +46,20 @@ MANIPULATOR_PLANT = {
     'drop_joint_states': Param(0.0, 'test mode: fraction of /joint_states left unpublished, '
                                'at random (lost ticks); 0 = none', _fraction),
     'drop_seed': Param(0, 'seed of the random choice of dropped /joint_states'),
+    'motor_loop': Param('ideal', "the joint motors (§3.3): 'ideal' = PyBullet's constraint "
+                        "motors for position/velocity and exact torques for effort; 'finite' "
+                        '= the motor loops with the gains and saturation below: a servo '
+                        '(3.3) that gives way under load, a current loop (3.4) that lags',
+                        one_of('ideal', 'finite')),
+    'servo_bandwidth': Param(60.0, "motor_loop finite: servo bandwidth omega_s, rad/s "
+                             '(stiffness M_jj omega_s^2 per joint)', positive),
+    'servo_damping_ratio': Param(0.7, 'motor_loop finite: servo damping ratio zeta '
+                                 '(damping 2 zeta M_jj omega_s)', positive),
+    'current_loop_bandwidth': Param(2000.0, 'motor_loop finite, effort interface: '
+                                    'bandwidth of the current (torque) loop, rad/s',
+                                    positive),
+    'motor_torque_fraction': Param(1.0, 'motor_loop finite: motor torque limit as a fraction '
+                                   "of the URDF's effort limit", positive),
     'position_gain': Param(0.3, "PyBullet motor positionGain (position/velocity/hold modes)",
                            positive),
     'velocity_gain': Param(1.0, 'PyBullet motor velocityGain', positive),

@@ -17,7 +17,7 @@ GRAPH_MODULES = ('test_graph_endpoint', 'test_graph_manipulator', 'test_graph_tr
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.path.stem in GRAPH_MODULES:
+        if item.path.stem in GRAPH_MODULES or item.path.stem.startswith('test_graph_'):
             item.add_marker(pytest.mark.graph)
 
 
