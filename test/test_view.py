@@ -485,3 +485,83 @@ def test_bad_command_lines_are_one_line_and_exit_2():
         assert r.returncode == 2, (args, r.stdout, r.stderr)
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and fragment in lines[0], (args, r.stderr)
+
+
+# the message types of the topics the layouts plot (INTERFACES.md, README's topic tables)
+LAYOUT_TYPES = {
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/endpoint_controller/pose': 'geometry_msgs/msg/PoseStamped',
+    '/endpoint_controller/reference': 'geometry_msgs/msg/PoseStamped',
+    '/force_torque_sensor_broadcaster/wrench': 'geometry_msgs/msg/WrenchStamped',
+    '/endpoint_controller/wrench_reference': 'geometry_msgs/msg/WrenchStamped',
+    '/manipulator_planner/cartesian_path': 'geometry_msgs/msg/PoseArray',
+    '/odom': 'nav_msgs/msg/Odometry',
+    '/plan': 'nav_msgs/msg/Path',
+    '/route': 'nav_msgs/msg/Path',
+    '/vehicle_lateral_controller/diagnostics': 'std_msgs/msg/Float64MultiArray',
+    '/vehicle_lateral_controller/mode': 'std_msgs/msg/String',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    '/rosout': 'rcl_interfaces/msg/Log',
+    '/robot_description': 'std_msgs/msg/String',
+}
+
+
+def _field_exists(msgtype, fields):
+    """True when the dotted ``fields`` (indices stripped) name a field chain of ``msgtype``."""
+    from robolab_ros.bag.catalog import import_message_type
+
+    cls = import_message_type(msgtype)
+    for name in fields:
+        types = cls.get_fields_and_field_types()
+        if name not in types:
+            return False
+        t = types[name].split('<')[-1].rstrip('>') if types[name].startswith('sequence') \
+            else types[name].split('[')[0]
+        if '/' in t:
+            pkg, nm = t.split('/')
+            cls = import_message_type(f'{pkg}/msg/{nm}')
+    return True
+
+
+def _layout_refs(node, out):
+    """(topic, [fields]) of every topic key and FoxQL path in a layout's JSON."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key in ('topics',) and isinstance(value, dict):
+                out += [(t, []) for t in value]
+            elif key in ('value', 'topic', 'topicToRender') and isinstance(value, str) \
+                    and value.startswith('/'):
+                topic, _, rest = value.partition('.')
+                fields = [f.split('[')[0] for f in rest.split('.')] if rest else []
+                out.append((topic, fields))
+            else:
+                _layout_refs(value, out)
+    elif isinstance(node, list):
+        for item in node:
+            _layout_refs(item, out)
+    return out
+
+
+def test_shipped_layouts_are_current_and_name_real_fields():
+    from robolab_ros.launch.graph import config_dir
+    from robolab_ros.robots import IIWA_JOINTS
+    from robolab_ros.vehicle.lateral_loop import DIAGNOSTICS_LAYOUT
+    from robolab_ros.view.layouts import LAYOUTS, layout_json
+
+    for graph in LAYOUTS:
+        with open(os.path.join(config_dir(), f'foxglove_{graph}.json')) as f:
+            text = f.read()
+        assert text == layout_json(graph), f'config/foxglove_{graph}.json is stale: run ' \
+                                           'python -m robolab_ros.view.layouts'
+        refs = _layout_refs(json.loads(text), [])
+        assert refs
+        for topic, fields in refs:
+            assert topic in LAYOUT_TYPES, (graph, topic)
+            assert _field_exists(LAYOUT_TYPES[topic], fields), (graph, topic, fields)
+    manip = json.dumps(json.loads(open(os.path.join(config_dir(),
+                                                    'foxglove_manipulator.json')).read()))
+    assert all(f'"/joint_states.position[{i}]"' in manip for i in range(len(IIWA_JOINTS)))
+    vehicle = open(os.path.join(config_dir(), 'foxglove_vehicle.json')).read()
+    for name in ('y_e', 'psi_e', 'delta', 'speed_cmd', 'u'):
+        i = DIAGNOSTICS_LAYOUT.index(name)
+        assert f'/vehicle_lateral_controller/diagnostics.data[{i}]' in vehicle, name
