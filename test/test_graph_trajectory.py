@@ -9,7 +9,13 @@ trajectory_generator -> joint_controller -> manipulator_plant, as separate proce
   acceleration limit;
 - the joint step response in the position and in the effort interface meets the overshoot
   and settling specs configured for the joint controller (config/manipulator.yaml), measured
-  with the core's step-response metrics.
+  with the core's step-response metrics;
+- via points: a /goal_joint_path of several waypoints and a /goal_pose_path of several poses
+  are passed without stopping (measured closest approach to each waypoint, measured speed
+  there), the published trajectory within the generator's limits and the measured positions
+  within the URDF's;
+- a /goal_pose planned in joint space (pose_interpolation: joint) reaches its goal to the
+  tolerance of the Cartesian line.
 """
 
 import os
@@ -18,6 +24,7 @@ import time
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory
@@ -75,8 +82,18 @@ def alive(pid):
         return f.read().split()[2] != 'Z'
 
 
+def pose_stamped(T, frame):
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in T[:3, 3])
+    x, y, z, w = rotations.quat_to_xyzw(rotations.quat_from_matrix(T[:3, :3]))
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = float(x), float(y), float(z), float(w)
+    return msg
+
+
 class Graph:
-    def __init__(self, interface, rtf):
+    def __init__(self, interface, rtf, extra=()):
         self.domain = reserve_domain_id()
         self.probe = p = Monitor(self.domain)
         p.record(JointState, '/joint_states')
@@ -86,11 +103,13 @@ class Graph:
         self.interface = interface
         self.launched = Launched(['manipulator', '--domain-id', str(self.domain), '--set',
                                   f'/**.command_interface={interface}', '--set',
-                                  f'manipulator_plant.real_time_factor={rtf}'],
+                                  f'manipulator_plant.real_time_factor={rtf}', *extra],
                                  graph_env(self.domain))
         self.goal_joints = p.publisher(JointState, '/goal_joints')
         self.goal_pose = p.publisher(PoseStamped, '/goal_pose')
         self.jtc = p.publisher(JointTrajectory, '/joint_trajectory_controller/joint_trajectory')
+        self.goal_joint_path = p.publisher(JointTrajectory, '/goal_joint_path')
+        self.goal_pose_path = p.publisher(Path, '/goal_pose_path')
         self.model = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
 
     def out(self):
@@ -98,12 +117,14 @@ class Graph:
 
     def start(self):
         assert wait_for(lambda: len(self.probe.messages('/joint_states')) > 10, 90), self.out()
-        for pub in (self.goal_joints, self.goal_pose, self.jtc):
+        for pub in (self.goal_joints, self.goal_pose, self.jtc, self.goal_joint_path,
+                    self.goal_pose_path):
             assert self.probe.wait_subscribers(pub, 60), self.out()
         # the whole chain is up once the generator subscribed to the planner (it logs it)
         assert wait_for(lambda: self.probe.node.count_subscribers(
             '/manipulator_planner/joint_path') > 0 and self.probe.node.count_subscribers(
-            '/manipulator_planner/cartesian_path') > 0, 60), self.out()
+            '/manipulator_planner/cartesian_path') > 0 and self.probe.node.count_subscribers(
+            '/manipulator_planner/joint_via_path') > 0, 60), self.out()
         # and the controller commands the plant
         topic = f'/forward_{self.interface}_controller/commands'
         assert wait_for(lambda: len(self.probe.messages(topic)) > 20, 60), self.out()
@@ -124,14 +145,16 @@ class Graph:
                                             position=[float(x) for x in goal]))
 
     def send_pose(self, T, frame='lbr_iiwa_link_0'):
-        msg = PoseStamped()
+        self.goal_pose.publish(pose_stamped(T, frame))
+
+    def send_joint_path(self, rows):
+        self.goal_joint_path.publish(JointTrajectory(joint_names=list(IIWA_JOINTS), points=[
+            JointTrajectoryPoint(positions=[float(x) for x in row]) for row in rows]))
+
+    def send_pose_path(self, poses, frame='lbr_iiwa_link_0'):
+        msg = Path(poses=[pose_stamped(T, frame) for T in poses])
         msg.header.frame_id = frame
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = \
-            (float(v) for v in T[:3, 3])
-        x, y, z, w = rotations.quat_to_xyzw(rotations.quat_from_matrix(T[:3, :3]))
-        o = msg.pose.orientation
-        o.x, o.y, o.z, o.w = float(x), float(y), float(z), float(w)
-        self.goal_pose.publish(msg)
+        self.goal_pose_path.publish(msg)
 
     def trajectories(self):
         return distinct(self.probe.messages('/joint_trajectory_controller/joint_trajectory'))
@@ -330,6 +353,143 @@ def test_unreachable_goal_pose_is_rejected_and_everything_goes_on(position_graph
     assert wait_for(lambda: g.launched.output().count('rejected /goal_pose') == 2, 10), g.out()
     assert all(alive(pid) for pid in pids.values()), g.out()
     assert g.launched.proc.poll() is None
+
+
+VIAS = np.array([[0.3, 0.8, -0.2, -1.1, 0.2, 0.9, 0.3],
+                 [0.1, 0.4, 0.3, -1.4, -0.2, 0.6, -0.3],
+                 [-0.3, 0.6, 0.1, -1.0, 0.1, 1.0, 0.2]])
+V_MAX = np.array(GEN['max_velocity'])
+# rad, largest joint: the measured closest approach to a joint waypoint passed at speed (the
+# position loop lags its reference; 0.01-0.2 mrad measured on a quiet machine, the margin is
+# for a starved controller under load)
+VIA_JOINT_TOL = 0.005
+VIA_POSE_TOL = 0.003    # m: the same for a pose waypoint (0.3 mm measured)
+POSE_TOL = (2e-3, 0.01)  # m, rad: a pose goal reached (as the Cartesian line's test)
+
+
+def at_rest(g):
+    return wait_for(lambda: np.abs(g.probe.messages('/joint_states')[-1].velocity).max()
+                    < 1e-3, 60)
+
+
+def measured_during(g, traj, after=0.5):
+    """Joint states (t, q, qd) from the trajectory's stamp to ``after`` s past its end."""
+    t0 = stamp(traj)
+    t1 = t0 + duration(traj.points[-1].time_from_start) + after
+    js = [m for m in g.probe.messages('/joint_states') if t0 <= stamp(m) <= t1]
+    return (np.array([stamp(m) for m in js]), np.array([m.position for m in js]),
+            np.array([m.velocity for m in js]))
+
+
+def published_within_limits(traj):
+    qd = np.array([p.velocities for p in traj.points])
+    qdd = np.array([p.accelerations for p in traj.points])
+    assert np.all(np.abs(qd) <= V_MAX * (1 + 1e-9)), np.abs(qd).max(axis=0)
+    assert np.all(np.abs(qdd) <= A_MAX * (1 + 1e-9)), np.abs(qdd).max(axis=0)
+    return np.abs(qd).max() / V_MAX.max(), np.abs(qdd).max() / A_MAX.max()
+
+
+def test_goal_joint_path_passes_every_waypoint_without_stopping(position_graph):
+    g = position_graph
+    assert at_rest(g)
+    before = len(g.trajectories())
+    g.send_joint_path(VIAS)
+    ok, err = g.wait_at(VIAS[-1])
+    assert ok, (err, g.out())
+    assert wait_for(lambda: g.now() > stamp(g.trajectories()[-1]) + duration(
+        g.trajectories()[-1].points[-1].time_from_start) + 0.5, 30)
+    traj = g.trajectories()[before:]
+    assert len(traj) == 1, 'one via path, one trajectory'
+    v_use, a_use = published_within_limits(traj[0])
+    sent = np.array([p.positions for p in traj[0].points])
+    t, q, qd = measured_during(g, traj[0])
+    figures = []
+    for k, via in enumerate(VIAS[:-1]):
+        assert np.abs(sent - via).max(axis=1).min() < 1e-9     # a published point is the via
+        d = np.abs(q - via).max(axis=1)
+        i = int(np.argmin(d))
+        speed = float(np.linalg.norm(qd[i]))
+        figures.append((round(float(d[i]), 5), round(speed, 3)))
+        assert d[i] < VIA_JOINT_TOL and speed > 0.1, (k, d[i], speed, g.out())
+    # measured: inside the URDF's position and velocity limits (the generator's 1 rad/s holds
+    # for the published motion, above; the measured speed exceeds it by the tracking
+    # transients, which grow when the controller is starved of CPU: 0.67 rad/s quiet, 1.6
+    # and 5.5 rad/s seen at a load average of 40)
+    assert np.all(q >= g.model.lower) and np.all(q <= g.model.upper)
+    assert np.all(np.abs(qd) <= g.model.velocity_limit), np.abs(qd).max(axis=0)
+    margin = float(np.min(np.minimum(q - g.model.lower, g.model.upper - q)))
+    print(f'joint via path: (closest approach rad, speed rad/s) per via {figures}; peak '
+          f'published |qd| {v_use:.3f} of the limit, |qdd| {a_use:.3f}; measured peak |qd| '
+          f'{np.abs(qd).max():.3f} rad/s; nearest position limit {margin:.3f} rad')
+
+
+def test_goal_pose_path_passes_every_pose_without_stopping(position_graph):
+    g = position_graph
+    assert at_rest(g)
+    poses = [g.model.fk(c) for c in (GOAL, GOAL3, GOAL2)]
+    before = len(g.trajectories())
+    g.send_pose_path(poses)
+    assert wait_for(lambda: len(g.trajectories()) > before, 30), g.out()
+    traj = g.trajectories()[-1]
+    t_end = stamp(traj) + duration(traj.points[-1].time_from_start) + 0.5
+    assert wait_for(lambda: g.now() > t_end, 60), g.out()
+    assert len(g.trajectories()) == before + 1
+    v_use, a_use = published_within_limits(traj)
+    t, q, qd = measured_during(g, traj)
+    p = np.array([g.model.fk(x)[:3, 3] for x in q])
+    figures = []
+    for k, T in enumerate(poses[:-1]):
+        d = np.linalg.norm(p - T[:3, 3], axis=1)
+        i = int(np.argmin(d))
+        speed = float(np.linalg.norm((g.model.jacobian(q[i]) @ qd[i])[:3]))
+        figures.append((round(float(d[i]) * 1e3, 2), round(speed, 3)))
+        assert d[i] < VIA_POSE_TOL and speed > 0.02, (k, d[i], speed, g.out())
+    T = g.model.fk(q[-1])
+    e_p = np.linalg.norm(T[:3, 3] - poses[-1][:3, 3])
+    e_o = rotations.matrix_to_axis_angle(T[:3, :3] @ poses[-1][:3, :3].T)[1]
+    assert e_p < POSE_TOL[0] and e_o < POSE_TOL[1], (e_p, e_o)
+    assert np.all(q >= g.model.lower) and np.all(q <= g.model.upper)
+    print(f'pose via path: (closest approach mm, endpoint speed m/s) per via {figures}; final '
+          f'error {e_p * 1e3:.2f} mm, {e_o:.4f} rad; published |qd| {v_use:.3f}, |qdd| '
+          f'{a_use:.3f} of the limits')
+
+
+def test_goal_pose_in_joint_space_reaches_its_goal_as_the_line_does():
+    g = Graph('position', RTF, extra=['--set', 'manipulator_planner.pose_interpolation=joint'])
+    try:
+        g.start()
+        assert at_rest(g)
+        q0 = g.q()
+        T0 = g.model.fk(q0)
+        T_goal = T0.copy()           # the goal of the Cartesian line's test
+        T_goal[:3, 3] += [-0.08, 0.12, -0.05]
+        T_goal[:3, :3] = rotations.rot_z(0.2) @ T0[:3, :3]
+        before = len(g.trajectories())
+        g.send_pose(T_goal)
+
+        def pose_err():
+            T = g.model.fk(g.q())
+            return (np.linalg.norm(T[:3, 3] - T_goal[:3, 3]),
+                    rotations.matrix_to_axis_angle(T[:3, :3] @ T_goal[:3, :3].T)[1])
+        assert wait_for(lambda: pose_err()[0] < POSE_TOL[0] and pose_err()[1] < POSE_TOL[1],
+                        60), (pose_err(), g.out())
+        assert g.launched.wait_line('pose goal: joint-space move', 30), g.out()
+        traj = g.trajectories()[before:]
+        assert len(traj) == 1
+        published_within_limits(traj[0])
+        assert at_rest(g)
+        e_p, e_o = pose_err()
+        assert e_p < POSE_TOL[0] and e_o < POSE_TOL[1], (e_p, e_o)
+        # a joint-space move: the endpoint leaves the straight line
+        ep = distinct(g.probe.messages('/endpoint_controller/trajectory'))[-1]
+        pts = np.array([[x.transforms[0].translation.x, x.transforms[0].translation.y,
+                         x.transforms[0].translation.z] for x in ep.points])
+        off = straight_line_error(pts, T0[:3, 3], T_goal[:3, 3])
+        assert off > 1e-3, off       # the line's test holds it below 1e-3 (6 mm measured)
+        print(f'joint-space pose goal: final error {e_p * 1e3:.2f} mm, {e_o:.4f} rad; the '
+              f'endpoint left the line by up to {off * 1e3:.1f} mm')
+    finally:
+        g.close()
 
 
 def test_effort_interface_step_response_and_joint_goal():

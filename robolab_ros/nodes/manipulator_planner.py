@@ -2,12 +2,26 @@
 
 Subscribes
 
-- ``/goal_pose`` (geometry_msgs/PoseStamped, ``frame_id`` = ``base_frame`` or empty): the
-  goal is checked with IK, then the straight line from the current endpoint pose by IK at
-  every sample; when the line leaves the workspace a retreat via point is tried
-  (:mod:`robolab_ros.trajectories.planning`). Published as a geometry_msgs/PoseArray on
-  ``/manipulator_planner/cartesian_path`` (the via pose if any, then the goal, in
-  ``base_frame``): straight lines from wherever the endpoint is commanded through each pose;
+- ``/goal_pose`` (geometry_msgs/PoseStamped, ``frame_id`` = ``base_frame`` or empty), with
+  ``pose_interpolation: cartesian`` (the default): the goal is checked with IK, then the
+  straight line from the current endpoint pose by IK at every sample; when the line leaves
+  the workspace a retreat via point is tried (:mod:`robolab_ros.trajectories.planning`).
+  Published as a geometry_msgs/PoseArray on ``/manipulator_planner/cartesian_path`` (the via
+  pose if any, then the goal, in ``base_frame``): straight lines from wherever the endpoint is
+  commanded through each pose. With ``pose_interpolation: joint``: IK at the goal, seeded
+  with the current position (:func:`~robolab_ros.trajectories.planning.plan_joint_space`),
+  published as a one-point joint path like a ``/goal_joints`` goal: the generator's
+  synchronised joint profile, the endpoint on a curve;
+- ``/goal_joint_path`` (trajectory_msgs/JointTrajectory: ``joint_names``, a subset of the
+  joints allowed, and points with positions; ``time_from_start`` ignored): every point is
+  checked as a ``/goal_joints`` goal (joints not named keep their current position) and the
+  full waypoints go out on ``/manipulator_planner/joint_via_path`` (JointTrajectory,
+  positions only): passed through without stopping;
+- ``/goal_pose_path`` (nav_msgs/Path of poses in ``base_frame``): IK at every pose, each seeded
+  with the solution at the pose before
+  (:func:`~robolab_ros.trajectories.planning.ik_waypoints`), published as joint waypoints on
+  ``/manipulator_planner/joint_via_path``: the arm passes every pose without stopping, on a
+  joint-space spline between them;
 - ``/goal_joints`` (sensor_msgs/JointState: names and positions, a subset of the joints
   allowed): names, NaN and joint limits are checked; published as a
   trajectory_msgs/JointTrajectory on ``/manipulator_planner/joint_path`` with one point
@@ -23,6 +37,7 @@ import sys
 
 import numpy as np
 from geometry_msgs.msg import PoseArray, PoseStamped
+from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -30,7 +45,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
-from robolab_ros.ros.params import Param, declare_all, finite_list, non_negative, positive
+from robolab_ros.ros.params import (Param, declare_all, finite_list, non_negative, one_of,
+                                    positive)
 from robolab_ros.ros.joint_states import JointStateReader
 from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
@@ -40,10 +56,19 @@ from robolab_ros.ros.qos import LATCHED
 from robolab_ros.ros.topics import (GOAL_JOINTS, GOAL_POSE, JOINT_STATES,
                                     PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
-from robolab_ros.trajectories.planning import PlanRejected, check_joint_goal, plan_cartesian
+from robolab_ros.trajectories.planning import (POSE_INTERPOLATIONS, PlanRejected,
+                                               check_joint_goal, ik_waypoints,
+                                               joint_path_waypoints, plan_cartesian,
+                                               plan_joint_space)
 
 RETRY_PERIOD_S = 0.05    # wall s between retries of a goal that waits
 STATE_WAIT_S = 0.5       # wall s a goal waits for a fresh /joint_states after subscribing
+
+# via-point goals (INTERFACES.md names no topic for them; README "Via points") and the
+# planner's via paths for the trajectory generator
+GOAL_JOINT_PATH = '/goal_joint_path'
+GOAL_POSE_PATH = '/goal_pose_path'
+PLANNER_JOINT_VIA_PATH = '/manipulator_planner/joint_via_path'
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
@@ -60,6 +85,10 @@ PARAMETERS = {
     'ik_tol': Param(1e-4, 'IK tolerance of the checks, m and rad', positive),
     'goal_seeds': Param(8, 'random IK seeds for the goal reachability check',
                         non_negative),
+    'pose_interpolation': Param('cartesian', "how a /goal_pose is planned: 'cartesian' (the "
+                                "straight line, IK at every sample) or 'joint' (IK at the goal, "
+                                'a synchronised joint profile)', one_of(*POSE_INTERPOLATIONS),
+                                live=True),
 }
 
 
@@ -79,6 +108,7 @@ class ManipulatorPlanner(Node):
         self.waiting_logged = False
         self.joint_pub = self.create_publisher(JointTrajectory, PLANNER_JOINT_PATH, LATCHED)
         self.cart_pub = self.create_publisher(PoseArray, PLANNER_CARTESIAN_PATH, LATCHED)
+        self.via_pub = self.create_publisher(JointTrajectory, PLANNER_JOINT_VIA_PATH, LATCHED)
         # the newest joint state is read when a goal needs it: between goals the planner
         # does not even subscribe to the 500 Hz stream
         self.state = LatestMessage(self, JointState, JOINT_STATES)
@@ -86,6 +116,8 @@ class ManipulatorPlanner(Node):
         self.diag = NodeDiagnostics(self, report=self._report)
         self.create_subscription(PoseStamped, GOAL_POSE, self._on_goal_pose, 10)
         self.create_subscription(JointState, GOAL_JOINTS, self._on_goal_joints, 10)
+        self.create_subscription(JointTrajectory, GOAL_JOINT_PATH, self._on_goal_joint_path, 10)
+        self.create_subscription(Path, GOAL_POSE_PATH, self._on_goal_pose_path, 10)
 
     def _report(self):
         if self.pending is not None:
@@ -137,51 +169,96 @@ class ManipulatorPlanner(Node):
         pub.publish(msg)
         self.outgoing = None
 
-    def _on_goal_joints(self, msg):
+    def _goal(self, handler, msg, topic, plan):
+        """Plan one goal message with ``plan(msg) -> (publisher, message, log line)`` once a
+        joint state is known; a rejection (InputError, PlanRejected included) is one error
+        line naming ``topic``, and nothing is published."""
         self._refresh()
         if self.q is None:
-            self.pending = (self._on_goal_joints, msg)
+            self.pending = (handler, msg)
             self._retry_later()
             return
         try:
-            names, pos = check_joint_goal(msg.name, msg.position, self.joints,
-                                          self.model.lower, self.model.upper)
-        except PlanRejected as exc:
-            self.get_logger().error(f'rejected /goal_joints: {exc}')
+            pub, out, text = plan(msg)
+        except InputError as exc:
+            self.get_logger().error(f'rejected {topic}: {exc}')
             return self._done()
-        out = JointTrajectory()
-        out.header.stamp = msg.header.stamp
-        out.joint_names = list(names)
-        out.points = [JointTrajectoryPoint(positions=pos.tolist())]
-        self.get_logger().info(f'joint goal {dict(zip(names, np.round(pos, 4).tolist()))}')
-        self._send(self.joint_pub, out)
+        self.get_logger().info(text)
+        self._send(pub, out)
         self._done()
 
+    def _check_frame(self, frame, field='header.frame_id'):
+        if frame not in ('', self.p.base_frame):
+            raise PlanRejected(f"{field} is {frame!r}; goals are in '{self.p.base_frame}'")
+
+    def _joint_message(self, stamp, names, rows):
+        out = JointTrajectory()
+        out.header.stamp = stamp
+        out.joint_names = list(names)
+        out.points = [JointTrajectoryPoint(positions=[float(x) for x in row]) for row in rows]
+        return out
+
+    def _on_goal_joints(self, msg):
+        self._goal(self._on_goal_joints, msg, GOAL_JOINTS, self._plan_goal_joints)
+
+    def _plan_goal_joints(self, msg):
+        names, pos = check_joint_goal(msg.name, msg.position, self.joints,
+                                      self.model.lower, self.model.upper)
+        return (self.joint_pub, self._joint_message(msg.header.stamp, names, [pos]),
+                f'joint goal {dict(zip(names, np.round(pos, 4).tolist()))}')
+
     def _on_goal_pose(self, msg):
-        self._refresh()
-        if self.q is None:
-            self.pending = (self._on_goal_pose, msg)
-            self._retry_later()
-            return
-        frame = msg.header.frame_id
-        try:
-            if frame not in ('', self.p.base_frame):
-                raise PlanRejected(f"header.frame_id is {frame!r}; goals are in "
-                                   f"'{self.p.base_frame}'")
-            T_goal = conversions.pose_matrix(msg.pose, 'pose')
-            plan = plan_cartesian(self.model, self.q, T_goal, step=self.p.path_step,
-                                  angle_step=self.p.path_angle_step, max_jump=self.p.max_jump,
-                                  ik_tol=self.p.ik_tol, goal_seeds=self.p.goal_seeds)
-        except InputError as exc:      # PlanRejected included
-            self.get_logger().error(f'rejected /goal_pose: {exc}')
-            return self._done()
+        self._goal(self._on_goal_pose, msg, GOAL_POSE, self._plan_goal_pose)
+
+    def _plan_goal_pose(self, msg):
+        self._check_frame(msg.header.frame_id)
+        T_goal = conversions.pose_matrix(msg.pose, 'pose')
+        if self.p.pose_interpolation == 'joint':
+            q_goal, text = plan_joint_space(self.model, self.q, T_goal,
+                                            seeds=self.p.goal_seeds)
+            return (self.joint_pub, self._joint_message(msg.header.stamp, self.joints,
+                                                        [q_goal]), f'pose goal: {text}')
+        plan = plan_cartesian(self.model, self.q, T_goal, step=self.p.path_step,
+                              angle_step=self.p.path_angle_step, max_jump=self.p.max_jump,
+                              ik_tol=self.p.ik_tol, goal_seeds=self.p.goal_seeds)
         out = PoseArray()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = self.p.base_frame
         out.poses = [conversions.pose_msg(T) for T in plan.poses]
-        self.get_logger().info(f'pose goal: {plan.message}')
-        self._send(self.cart_pub, out)
-        self._done()
+        return self.cart_pub, out, f'pose goal: {plan.message}'
+
+    def _on_goal_joint_path(self, msg):
+        self._goal(self._on_goal_joint_path, msg, GOAL_JOINT_PATH, self._plan_goal_joint_path)
+
+    def _plan_goal_joint_path(self, msg):
+        if not msg.points:
+            raise PlanRejected('joint path has no points')
+        rows = []
+        for i, pt in enumerate(msg.points):
+            try:
+                names, pos = check_joint_goal(msg.joint_names, pt.positions, self.joints,
+                                              self.model.lower, self.model.upper)
+            except PlanRejected as exc:
+                raise PlanRejected(f'points[{i}]: {exc}') from exc
+            rows.append(pos)
+        waypoints = joint_path_waypoints(names, rows, self.joints, self.q)
+        return (self.via_pub, self._joint_message(msg.header.stamp, self.joints, waypoints),
+                f'joint via path through {len(waypoints)} waypoint(s)')
+
+    def _on_goal_pose_path(self, msg):
+        self._goal(self._on_goal_pose_path, msg, GOAL_POSE_PATH, self._plan_goal_pose_path)
+
+    def _plan_goal_pose_path(self, msg):
+        if not msg.poses:
+            raise PlanRejected('pose path has no poses')
+        self._check_frame(msg.header.frame_id)
+        poses = []
+        for i, ps in enumerate(msg.poses):
+            self._check_frame(ps.header.frame_id, f'poses[{i}].header.frame_id')
+            poses.append(conversions.pose_matrix(ps.pose, f'poses[{i}].pose'))
+        waypoints = ik_waypoints(self.model, self.q, poses, seeds=self.p.goal_seeds)
+        return (self.via_pub, self._joint_message(msg.header.stamp, self.joints, waypoints),
+                f'pose via path through {len(poses)} pose(s), IK at each pose')
 
 
 def main(args=None):

@@ -7,6 +7,10 @@ Subscribes
   allowed, the others keep their commanded position);
 - ``/manipulator_planner/cartesian_path`` (geometry_msgs/PoseArray in ``base_frame``):
   straight lines from the commanded endpoint pose through each pose;
+- ``/manipulator_planner/joint_via_path`` (trajectory_msgs/JointTrajectory, positions only):
+  via points passed without stopping, at rest at the last: from rest, the quintic spline
+  through every waypoint within the velocity, acceleration, jerk and position limits
+  (:func:`robolab_ros.trajectories.via.timed_via_spline`; a moving start first comes to rest);
 - ``/joint_states``: the graph's time (the stamps) and the measured position.
 
 Publishes, for every accepted path,
@@ -52,6 +56,7 @@ from robolab_ros.trajectories.generation import (PROFILES, GeneratorLimits,
                                                  TrajectoryGenerator)
 from robolab_ros.trajectories.hand_over import HandOver, JointPath, PosePath
 from robolab_ros.trajectories.planning import PlanRejected
+from robolab_ros.nodes.manipulator_planner import PLANNER_JOINT_VIA_PATH
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),
@@ -134,6 +139,8 @@ class TrajectoryGeneratorNode(Node):
                                  LATCHED)
         self.create_subscription(PoseArray, PLANNER_CARTESIAN_PATH, self._on_cartesian_path,
                                  LATCHED)
+        self.create_subscription(JointTrajectory, PLANNER_JOINT_VIA_PATH, self._on_via_path,
+                                 LATCHED)
 
     def _apply(self, new, changes):
         """Live tuning (ros/params.py): new limits for the next plan (the one running
@@ -141,14 +148,18 @@ class TrajectoryGeneratorNode(Node):
         self.gen.limits = generator_limits(new)
 
     # -- inputs ----------------------------------------------------------------------------
-    def _on_joint_path(self, msg):
+    def _on_joint_path(self, msg, through=False):
         try:
             path = JointPath.checked(msg.joint_names, [pt.positions for pt in msg.points],
-                                     self.joints)
+                                     self.joints, through=through)
         except PlanRejected as exc:
-            self.get_logger().error(f'rejected joint path: {exc}', throttle_duration_sec=1.0)
+            what = 'via path' if through else 'joint path'
+            self.get_logger().error(f'rejected {what}: {exc}', throttle_duration_sec=1.0)
             return
         self._new_request(path)
+
+    def _on_via_path(self, msg):
+        self._on_joint_path(msg, through=True)
 
     def _on_cartesian_path(self, msg):
         frame = msg.header.frame_id
