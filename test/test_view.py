@@ -375,7 +375,8 @@ def test_arm_link_transforms_are_pinocchio_forward_kinematics(graph, client):
         return {(m.header.stamp.sec, m.header.stamp.nanosec): m
                 for m in (deserialize_message(p, JointState)
                           for _, p in client.received(js_sid))}
-    moved = wait_for(lambda: len(arm_messages()) >= 1500, 120, interval=0.5)
+    # /tf at the default --tf-rate (60 Hz): ~6 s of the arm moving to TARGET
+    moved = wait_for(lambda: len(arm_messages()) >= 300, 120, interval=0.5)
     assert moved, len(arm_messages())
     js = states()
     checked, qs = 0, []

@@ -13,8 +13,9 @@ A Foxglove WebSocket server (foxglove-sdk; clients connect with subprotocol
   its receive time (wall clock, ns) as log time;
 - publishes ``/tf`` (foxglove.FrameTransforms): the arm's link transforms, from
   ``/joint_states`` and the URDF by pinocchio (:class:`robolab_ros.view.frames.LinkTransforms`),
-  stamped with the JointState's header stamp; and ``odom -> base_link`` from ``/odom`` (the
-  Odometry's ``header.frame_id`` -> ``child_frame_id``);
+  stamped with the JointState's header stamp, at most ``--tf-rate`` (60) per second; and
+  ``odom -> base_link`` from ``/odom`` (the Odometry's ``header.frame_id`` ->
+  ``child_frame_id``);
 - serves ``/robot_description`` (std_msgs/String, the URDF with ``package://`` mesh URIs) and
   the meshes themselves (the asset handler), so the 3D panel draws the robot; a channel
   whose ROS topic is transient local (``/plan``, ``/route``) sends its last message to every
@@ -57,6 +58,9 @@ STRING_TYPE = 'std_msgs/msg/String'
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 DEFAULT_PORT = 8765
+# /tf from /joint_states at most this often (wall time): a 3D view draws at <= 60 frames/s,
+# and one /tf per 500 Hz JointState measured 40 % of a core against 14 % at 60 Hz
+DEFAULT_TF_RATE = 60.0
 SUBSCRIPTION_CHECK_S = 0.1  # how often client subscriptions are turned into ROS ones
 LOST_AFTER = 2  # discoveries without a publisher before a channel is unadvertised
 
@@ -69,7 +73,7 @@ class ViewOptions:
     host: str = '127.0.0.1'
     topics: tuple = ()            # forwarded ROS topics; () = all
     robot_description: str = 'iiwa'   # 'iiwa', 'planar_2dof', a URDF path, or '' for none
-    tf_rate: float = 0.0          # max /tf messages per second from /joint_states; 0 = all
+    tf_rate: float = DEFAULT_TF_RATE  # max /tf messages per second from /joint_states; 0 = all
     discovery_period: float = 1.0
     graph: str = ''
 
@@ -370,9 +374,9 @@ def build_parser(prog='robolab view'):
     p.add_argument('--robot-description', default=None, metavar='URDF',
                    help="'iiwa', 'planar_2dof', a URDF path, or 'none' (default: the "
                         "graph's, else iiwa)")
-    p.add_argument('--tf-rate', type=float, default=0.0, metavar='HZ',
+    p.add_argument('--tf-rate', type=float, default=DEFAULT_TF_RATE, metavar='HZ',
                    help='at most this many /tf messages per second from /joint_states '
-                        '(default 0: one per message)')
+                        f'(default {DEFAULT_TF_RATE:g}; 0: one per message)')
     p.add_argument('--discovery-period', type=float, default=1.0, metavar='S',
                    help='seconds between topic discoveries (default 1)')
     return p
