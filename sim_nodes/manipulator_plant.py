@@ -78,6 +78,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from robolab_ros.ros.cdr import JointStateWriter, read_float64_array
+from robolab_ros.ros.driver import missing_subscribers
 from robolab_ros.ros.params import ParameterError, declare_all
 from robolab_ros.ros.runtime import run_node, running
 from robolab_ros.robots import resolve_urdf
@@ -599,18 +600,8 @@ class ManipulatorPlant(Node):
                     self.diag.add('late periods (sim time slowed down)')
 
     def missing_subscribers(self):
-        """The nodes of ``ready_subscribers`` that do not subscribe to /joint_states yet (a
-        node's hidden ``_NAME_latest`` helper counts for it; 'NAME*' is a prefix)."""
-        present = [i.node_name for i in self.get_subscriptions_info_by_topic(JOINT_STATES)]
-        present += [n[1:-len('_latest')] for n in present
-                    if n.startswith('_') and n.endswith('_latest')]
-        wanted = [n for n in self.p.ready_subscribers if n]
-        missing = [n for n in wanted
-                   if not any(p == n or (n.endswith('*') and p.startswith(n[:-1]))
-                              for p in present)]
-        if not missing and self.js_pub.get_subscription_count() < len(wanted):
-            missing = ['(discovered, not matched yet)']
-        return missing
+        """The nodes of ``ready_subscribers`` that do not subscribe to /joint_states yet."""
+        return missing_subscribers(self, self.js_pub, self.p.ready_subscribers)
 
     def _wait_until_ready(self, executor, keep_going):
         """INTERFACES.md "Start of a graph": hold sim time at 0 until every node the graph

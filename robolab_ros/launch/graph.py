@@ -16,7 +16,7 @@ import yaml
 
 from robolab_ros.errors import InputError
 from robolab_ros.ros.params import ParameterError, validate
-from robolab_ros.nodes.registry import NODES, PARAMETER_TABLES
+from robolab_ros.nodes.registry import MOCKS, NODES, PARAMETER_TABLES
 
 
 class LaunchError(InputError):
@@ -60,12 +60,19 @@ class Graph:
         return [n.name for n in self.nodes]
 
     def selected(self, plant='sim'):
-        """The nodes to start: ``plant='none'`` leaves the plant nodes out."""
-        return [n for n in self.nodes if plant == 'sim' or not n.plant]
+        """The nodes to start: ``plant='none'`` leaves the plant nodes out (``'mock'`` keeps
+        them: :func:`node_module` then names the mock of each)."""
+        return [n for n in self.nodes if plant != 'none' or not n.plant]
 
 
-def node_module(name):
-    """Module path of node ``name`` (from the registry)."""
+def node_module(name, mock=False):
+    """Module path of node ``name`` (from the registry); with ``mock`` the module of its
+    mock (``--plant mock``), a LaunchError for a plant that has none."""
+    if mock and name in MOCKS:
+        return MOCKS[name].split(':')[0]
+    if mock and name in PARAMETER_TABLES:          # a plant without a mock
+        raise LaunchError(f'--plant mock: {name} has no mock yet; mocks exist for '
+                          f'{sorted(MOCKS)}')
     return NODES[name].split(':')[0]
 
 

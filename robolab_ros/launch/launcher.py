@@ -42,14 +42,16 @@ def build_parser(prog):
     p.add_argument('--config', help='parameters file (default: config/GRAPH.yaml)')
     p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                    help='override one parameter (repeatable)')
-    p.add_argument('--plant', choices=('sim', 'none'), default='sim',
-                   help="'none' leaves the plant out so a real driver can serve its topics")
+    p.add_argument('--plant', choices=('sim', 'mock', 'none'), default='sim',
+                   help="'mock' puts an ideal integrator of the commands (no physics) where "
+                        "the plant stands; 'none' leaves the plant out so a real driver can "
+                        "serve its topics")
     p.add_argument('--record', metavar='BAG', help='record the graph\'s topics to this bag')
     p.add_argument('--duration', type=float, metavar='S',
                    help='end the run after S seconds of graph time')
     p.add_argument('--domain-id', type=int, metavar='N', help='ROS_DOMAIN_ID (wins over env)')
     p.add_argument('--use-sim-time', choices=('auto', 'true', 'false'), default='auto',
-                   help="'auto': true with the sim plant, false with --plant none")
+                   help="'auto': true with the sim or mock plant, false with --plant none")
     p.add_argument('--exit-on-failure', action='store_true',
                    help='stop the whole graph and exit 1 when a node exits unexpectedly')
     return p
@@ -84,8 +86,11 @@ class Launcher:
         sets = [parse_set(s) for s in a.set]
         self.params = resolve_parameters(self.graph, config, sets)
         self.nodes = self.graph.selected(a.plant)
+        if a.plant == 'mock':                     # every plant of the graph needs its mock
+            for node in (n for n in self.nodes if n.plant):
+                node_module(node.name, mock=True)
         self._set_ready_subscribers()
-        self.use_sim_time = (a.plant == 'sim') if a.use_sim_time == 'auto' else \
+        self.use_sim_time = (a.plant != 'none') if a.use_sim_time == 'auto' else \
             a.use_sim_time == 'true'
         from robolab_ros.dds import apply_profile  # fast-discovery Fast DDS profile (dds.py):
         env = dict(apply_profile())  # for the nodes, the recorder and this process's own clock
@@ -151,7 +156,8 @@ class Launcher:
             self.recorder.spoke.wait(RECORDER_READY_TIMEOUT_S)
         for node in self.nodes:
             self._spawn(node.name, [
-                sys.executable, '-m', node_module(node.name), '--ros-args',
+                sys.executable, '-m', node_module(node.name, mock=self.args.plant == 'mock'),
+                '--ros-args',
                 '-r', f'__node:={node.name}', '--params-file', self.params_path])
 
     def stop_all(self):
@@ -186,7 +192,7 @@ class Launcher:
         self.prepare()
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         clock = _GraphMonitor(self.use_sim_time and bool(self.args.duration), self.env,
-                              from_zero=self.args.plant == 'sim')
+                              from_zero=self.args.plant != 'none')
         failed = False
         code = 0
         # --plant none: nobody holds a driver's clock, so the launcher watches the start the

@@ -24,6 +24,11 @@ PARAMETER_TABLES = {
     'diff_drive_plant': 'sim_nodes.parameters:DIFF_DRIVE_PLANT',
 }
 
+# The mock of a plant (``--plant mock``): same node name and parameters, no physics.
+MOCKS = {
+    'manipulator_plant': 'sim_nodes.mock_plant:main',
+}
+
 # Nodes named by INTERFACES.md whose issues have not landed yet.
 PLANNED_NODES = (
 )

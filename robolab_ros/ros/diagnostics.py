@@ -160,12 +160,19 @@ def summary_line(status):
 
 class InputGaps:
     """Notices when a controller misses inputs: the interval between the stamps of the states
-    it acts on, against the shortest interval seen (the publisher's period).
+    it acts on, against the publisher's period.
+
+    The period is the median of the last :attr:`WINDOW` intervals (the shortest one until
+    there are that many): a driver that stamps with its wall clock jitters by a millisecond
+    or more, and its shortest interval is far below its period. A state counts as skipped
+    once the interval holds another period and a quarter.
 
     ``update(dt)`` returns the number of states skipped before this one (0 when on time);
     the total is the ``skipped NAME`` count of the node's diagnostics, and a throttled warning
     says so, so a controller never falls behind silently.
     """
+
+    WINDOW = 64
 
     def __init__(self, diagnostics, logger, name='joint states'):
         self.diag = diagnostics
@@ -174,11 +181,22 @@ class InputGaps:
         self.period = None
         self.skipped_recent = 0
         self._next_warning = 0.0
+        self._window = []
+        self._median_known = False
+
+    def _estimate(self, dt):
+        window = self._window
+        window.append(dt)
+        if len(window) == self.WINDOW:
+            self.period = sorted(window)[self.WINDOW // 2]
+            self._median_known = True
+            window.clear()
+        elif not self._median_known and (self.period is None or dt < self.period):
+            self.period = dt
 
     def update(self, dt):
-        if self.period is None or dt < self.period:
-            self.period = dt
-        skipped = int(round(dt / self.period)) - 1
+        self._estimate(dt)
+        skipped = int(dt / self.period + 0.25) - 1
         if skipped > 0:
             self.diag.add(f'skipped {self.name}', skipped)
             self.skipped_recent += skipped

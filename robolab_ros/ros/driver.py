@@ -1,0 +1,204 @@
+"""A joint-level driver behind the forward command controller topics: the contract's safety
+rules written once (INTERFACES.md), for a vendor SDK, the mock plant and any stand-in.
+
+What a driver does, as ros2_control's joint_state_broadcaster and forward_command_controller
+do on a real arm:
+
+- publishes ``/joint_states`` (names in ``joints`` order, position, velocity, effort) at
+  ``publish_rate`` Hz, stamped with :meth:`JointDriver.now_ns`;
+- takes the commands of its ``command_interface`` (std_msgs/Float64MultiArray, one value per
+  joint) and hands every valid one to :meth:`JointDriver.write`; a command with NaN/inf or
+  the wrong length is dropped with one warning a second, naming the value, and the last
+  valid command stays (:class:`CommandGuard`);
+- after ``command_timeout`` s without a valid command it calls :meth:`JointDriver.hold` once
+  (the arm holds where it is) and stays there until the next valid command;
+- publishes its status on ``/diagnostics`` at 1 Hz: rates, dropped commands, holding.
+
+A subclass implements three calls for its SDK: ``read() -> (q, qd, effort)`` in ``joints``
+order, ``write(command)`` and ``hold()``. ``sim_nodes/mock_plant.py`` (ideal integration)
+and ``sim_nodes/example_driver.py`` (a made-up vendor SDK, the template) are two.
+"""
+
+import math
+import time
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from robolab_ros.ros.cdr import JointStateWriter, read_float64_array
+from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
+from robolab_ros.ros.params import Param, declare_all, one_of, positive, priority
+from robolab_ros.ros.topics import COMMAND_TOPICS, JOINT_STATES
+from robolab_ros.robots import IIWA_JOINTS
+
+PARAMETERS = {
+    'joints': Param(list(IIWA_JOINTS), 'joint names; order of /joint_states and commands'),
+    'publish_rate': Param(500.0, '/joint_states rate, Hz', positive),
+    'command_interface': Param('position', 'which command topic the driver obeys',
+                               one_of('position', 'velocity', 'effort')),
+    'command_timeout': Param(0.5, 's without a valid command before holding', positive,
+                             live=True),
+    'thread_priority': Param(0, 'SCHED_FIFO priority of the process, 1..99 (ros2_control '
+                             "convention); 0 = normal scheduling", priority),
+}
+
+
+def missing_subscribers(node, publisher, wanted):
+    """The nodes of ``wanted`` that do not subscribe to /joint_states yet (a node's hidden
+    ``_NAME_latest`` helper counts for it; 'NAME*' is a prefix); ``['(discovered, not matched
+    yet)']`` while they are all seen but ``publisher`` has not matched them all."""
+    present = [i.node_name for i in node.get_subscriptions_info_by_topic(JOINT_STATES)]
+    present += [n[1:-len('_latest')] for n in present
+                if n.startswith('_') and n.endswith('_latest')]
+    wanted = [n for n in wanted if n]
+    missing = [n for n in wanted
+               if not any(p == n or (n.endswith('*') and p.startswith(n[:-1]))
+                          for p in present)]
+    if not missing and publisher.get_subscription_count() < len(wanted):
+        missing = ['(discovered, not matched yet)']
+    return missing
+
+
+class CommandGuard:
+    """The contract's rules for commands, without ROS: ``check(data)`` -> the command as a
+    float array, or None (dropped: :attr:`reason` says why); ``timed_out(now)`` -> True once
+    when ``timeout`` s passed since the last valid command (or since the start)."""
+
+    def __init__(self, n, timeout, now=0.0):
+        self.n = n
+        self.timeout = timeout
+        self.last_valid = now
+        self.holding = True           # until the first valid command
+        self._told = True             # the start counts as held: no timeout before it
+        self.reason = None
+
+    def check(self, data, now):
+        data = np.asarray(data, dtype=float)
+        if data.shape != (self.n,):
+            self.reason = (f'size of input data ({data.size}) is not matching the expected '
+                           f'size ({self.n})')
+            return None
+        if not np.isfinite(data).all():
+            self.reason = f'non-finite values {data.tolist()}'
+            return None
+        self.last_valid = now
+        self.holding = self._told = False
+        return data
+
+    def timed_out(self, now):
+        if self._told or now - self.last_valid <= self.timeout:
+            return False
+        self._told = self.holding = True
+        return True
+
+
+class JointDriver(Node):
+    """Base class of a joint-level driver node: subclass, implement :meth:`read`,
+    :meth:`write` and :meth:`hold`, and call :meth:`run` (``run_node(MyDriver, spin_fn=
+    lambda node: node.run())``)."""
+
+    def __init__(self, name, parameters=PARAMETERS, **node_kwargs):
+        super().__init__(name, **node_kwargs)
+        self.p = declare_all(self, parameters)
+        self.joints = list(self.p.joints)
+        self.period = 1.0 / self.p.publish_rate
+        self.guard = CommandGuard(len(self.joints), self.p.command_timeout, self.now())
+        self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
+        # polled by the loop before each period (:meth:`poll_commands`); the executor, spun
+        # between periods for the parameter services, may hand one over too
+        self.cmd_sub = self.create_subscription(
+            Float64MultiArray, COMMAND_TOPICS[self.p.command_interface], self.on_command, 10,
+            raw=True)
+        self.js_writer = JointStateWriter(self.joints)
+        self.diag = NodeDiagnostics(self, report=self._report, timer=False)
+        self.rate_states = self.diag.rate('joint_states out')
+        self.rate_commands = self.diag.rate('commands in')
+
+    # -- what a subclass implements ---------------------------------------------------------
+    def read(self):
+        """(q, qd, effort) now, each of len(joints), in ``joints`` order."""
+        raise NotImplementedError
+
+    def write(self, command):
+        """Send a valid command (float array of len(joints)) to the robot."""
+        raise NotImplementedError
+
+    def hold(self):
+        """No valid command for ``command_timeout`` s: make the robot hold where it is."""
+        raise NotImplementedError
+
+    def now(self):
+        """Time of the driver's clock, s (the stamps of /joint_states); wall time here."""
+        return time.time()
+
+    def tick(self):
+        """One period before the state is read (a simulated robot advances here)."""
+
+    # -- the loop ----------------------------------------------------------------------------
+    def poll_commands(self):
+        """Take every waiting command; each valid one is written (the newest wins)."""
+        sub = self.cmd_sub
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            self.on_command(taken[0])
+
+    def on_command(self, raw):
+        """A command's bytes: written when valid, else dropped with one warning a second."""
+        command = self.guard.check(read_float64_array(raw), self.now())
+        if command is None:
+            self.diag.add('dropped commands (malformed)')
+            self.get_logger().warn(f'dropped command: {self.guard.reason}',
+                                   throttle_duration_sec=1.0)
+            return
+        self.rate_commands.count()
+        self.write(command)
+
+    def publish_state(self):
+        q, qd, effort = self.read()
+        sec, nanosec = divmod(int(round(self.now() * 1e9)), 1_000_000_000)
+        self.js_pub.publish(self.js_writer.encode(sec, nanosec, q, qd, effort))
+        self.rate_states.count()
+
+    def cycle(self):
+        """One period: commands, the timeout rule, the robot's period, the state."""
+        self.poll_commands()
+        if self.guard.timed_out(self.now()):
+            self.get_logger().warn(f'no valid command for {self.guard.timeout} s: holding '
+                                   'position')
+            self.hold()
+        self.tick()
+        self.publish_state()
+
+    def run(self, executor=None, keep_going=lambda: True):
+        """Cycle every ``1 / publish_rate`` s of wall time until shutdown; parameter
+        services and diagnostics are spun between cycles."""
+        from robolab_ros.ros.runtime import make_executor, running
+        if executor is None:
+            executor = make_executor(self.context)
+            executor.add_node(self)
+        start, k = time.monotonic(), 0
+        while running(self.context) and keep_going():
+            self.cycle()
+            executor.spin_once(timeout_sec=0.0)
+            self.diag.maybe_publish(time.monotonic())
+            k += 1
+            ahead = start + k * self.period - time.monotonic()
+            if ahead > 0:
+                time.sleep(ahead)
+            else:   # late: the missed periods are skipped, never run in a catch-up burst
+                k += math.ceil(-ahead / self.period)
+                self.diag.add('late periods (skipped)')
+
+    def _report(self):
+        extra = {'holding': self.guard.holding}
+        if self.guard.holding:
+            return OK, 'holding position (no valid command)', extra
+        age = self.now() - self.guard.last_valid
+        if math.isfinite(age) and age > self.period * 10:
+            return WARN, f'last valid command {age:.3f} s ago', extra
+        return OK, f'{self.p.command_interface} commands', extra
