@@ -32,6 +32,8 @@ TOPICS = {
     '/endpoint_controller/pose': 'geometry_msgs/msg/PoseStamped',
     '/goal_pose': 'geometry_msgs/msg/PoseStamped',
     '/goal_joints': 'sensor_msgs/msg/JointState',
+    '/goal_joint_path': 'trajectory_msgs/msg/JointTrajectory',
+    '/goal_pose_path': 'nav_msgs/msg/Path',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 

@@ -53,8 +53,9 @@ from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.latest import LatestMessage
 from robolab_ros.ros.qos import LATCHED
-from robolab_ros.ros.topics import (GOAL_JOINTS, GOAL_POSE, JOINT_STATES,
-                                    PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
+from robolab_ros.ros.topics import (GOAL_JOINT_PATH, GOAL_JOINTS, GOAL_POSE, GOAL_POSE_PATH,
+                                    JOINT_STATES, PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH,
+                                    PLANNER_JOINT_VIA_PATH)
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
 from robolab_ros.trajectories.planning import (POSE_INTERPOLATIONS, PlanRejected,
                                                check_joint_goal, ik_waypoints,
@@ -66,9 +67,6 @@ STATE_WAIT_S = 0.5       # wall s a goal waits for a fresh /joint_states after s
 
 # via-point goals (INTERFACES.md names no topic for them; README "Via points") and the
 # planner's via paths for the trajectory generator
-GOAL_JOINT_PATH = '/goal_joint_path'
-GOAL_POSE_PATH = '/goal_pose_path'
-PLANNER_JOINT_VIA_PATH = '/manipulator_planner/joint_via_path'
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),

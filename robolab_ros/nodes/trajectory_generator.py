@@ -50,13 +50,13 @@ from robolab_ros.ros.diagnostics import OK, NodeDiagnostics
 from robolab_ros.ros.latest import LatestMessage
 from robolab_ros.ros.qos import LATCHED
 from robolab_ros.ros.topics import (ENDPOINT_TRAJECTORY, JOINT_STATES, JOINT_TRAJECTORY,
-                                    PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH)
+                                    PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH,
+                                    PLANNER_JOINT_VIA_PATH)
 from robolab_ros.robots import IIWA_BASE_FRAME, IIWA_JOINTS, IIWA_TIP_FRAME, resolve_urdf
 from robolab_ros.trajectories.generation import (PROFILES, GeneratorLimits,
                                                  TrajectoryGenerator)
 from robolab_ros.trajectories.hand_over import HandOver, JointPath, PosePath
 from robolab_ros.trajectories.planning import PlanRejected
-from robolab_ros.nodes.manipulator_planner import PLANNER_JOINT_VIA_PATH
 
 PARAMETERS = {
     'robot_description': Param('iiwa', "URDF: 'iiwa', 'planar_2dof' or a file path"),

@@ -5,6 +5,10 @@ DIAGNOSTICS = '/diagnostics'
 JOINT_STATES = '/joint_states'
 GOAL_JOINTS = '/goal_joints'
 GOAL_POSE = '/goal_pose'
+# via points (issue 14; INTERFACES.md names no topic for them): several joint waypoints, or
+# several poses, passed without stopping
+GOAL_JOINT_PATH = '/goal_joint_path'
+GOAL_POSE_PATH = '/goal_pose_path'
 
 # forward_command_controller topics, by command interface
 COMMAND_TOPICS = {
@@ -41,3 +45,4 @@ JOINT_TRAJECTORY = '/joint_trajectory_controller/joint_trajectory'
 ENDPOINT_TRAJECTORY = '/endpoint_controller/trajectory'
 PLANNER_JOINT_PATH = '/manipulator_planner/joint_path'
 PLANNER_CARTESIAN_PATH = '/manipulator_planner/cartesian_path'
+PLANNER_JOINT_VIA_PATH = '/manipulator_planner/joint_via_path'
