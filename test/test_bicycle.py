@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from robolab_ros.control.lti import StateSpace, bode
 from robolab_ros.errors import InputError
 from robolab_ros.vehicle.bicycle import (
-    PASSENGER_CAR, RACECAR, KinematicBicycle, VehicleParams, ackermann_angles,
+    PASSENGER_CAR, RACECAR, RACECAR_K_US, KinematicBicycle, VehicleParams, ackermann_angles,
     ackermann_residual, ackermann_small_angle, ackermann_wheel_angles, characteristic_speed,
     classify_steering, critical_speed, dynamic_bicycle, dynamic_bicycle_matrices, error_model,
     error_model_lpv, fit_understeer_gradient, kinematic_bicycle_rhs, kinematic_sideslip,
@@ -231,10 +231,12 @@ def test_racecar_preset():
     assert RACECAR.track == pytest.approx(
         wheel['left_front_wheel_joint'][1] - wheel['right_front_wheel_joint'][1], abs=1e-12)
     assert RACECAR.Iz == pytest.approx(data.Ig.inertia[2, 2], rel=0.01)
-    # understeer, as DESIGN.md's circle run measured (2 m/s, delta 0.2: R 1.75 m from the yaw
-    # rate against 1.60 m kinematic): its fitted K_us and the preset's agree in sign
-    fit = fit_understeer_gradient([0.2], [1.75], [2.0], RACECAR.L)
-    assert fit.K_us > 0 and classify_steering(RACECAR) == 'understeer'
+    # the tyre stiffnesses give the K_us identified on the PyBullet racecar (9.54), written
+    # out here; test_identify_kus.py checks that value against the plant's circle runs
+    p = RACECAR
+    assert p.m * p.g / p.L * (p.lr / p.c_alpha_f - p.lf / p.c_alpha_r) == \
+        pytest.approx(RACECAR_K_US, rel=1e-12)
+    assert classify_steering(RACECAR) == 'understeer'
     assert 'estimate' in RACECAR.name
 
 

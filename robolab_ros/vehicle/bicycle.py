@@ -105,23 +105,6 @@ PASSENGER_CAR = VehicleParams(m=1500.0, Iz=2500.0, lf=1.2, lr=1.4, c_alpha_f=80e
                               c_alpha_r=100e3, track=1.55, max_steer=0.6,
                               name='passenger car')
 
-#: pybullet_data's ``racecar/racecar.urdf`` (1:10 scale, front-steered, rear-driven).
-#: From the URDF: total mass 5.89 kg, wheelbase 0.325 m, track 0.2 m, wheel radius 0.05 m,
-#: CoG 0.155 m ahead of the rear axle (lr = 0.155, lf = 0.170), Iz about the CoG 0.248 kg m^2
-#: (every link's izz plus its m d^2 about the CoG, = pinocchio's centroidal inertia; the plant
-#: loads the URDF with URDF_USE_INERTIA_FROM_FILE; the earlier 0.12 left out the m d^2).
-#: Steering hinges are limited to +-1.0 rad in the URDF; 0.6 rad is used here.
-#: The cornering stiffnesses are ESTIMATES, not identified: PyBullet's contact friction
-#: (lateral friction 0.5) has no slip-stiffness parameter. They are chosen as C = c * F_z with
-#: c_f = 6.25 /rad, c_r = 10 /rad (F_z,f = 27.6 N, F_z,r = 30.3 N), which gives
-#: K_us = 1/c_f - 1/c_r = 0.06 rad, the value implied by the circle run in DESIGN.md
-#: (2 m/s, delta = 0.2 rad, R = 1.75 m: (delta - L/R) / (a_y/g) = 0.061). At delta = 0.4 the
-#: same run gives 0.39 rad (the tyres saturate near a_y = 0.34 g), so identify K_us in the
-#: linear range with :func:`fit_understeer_gradient` from steady-state circle runs (9.6) before
-#: relying on the feedforward (10.14).
-RACECAR = VehicleParams(m=5.9, Iz=0.248, lf=0.170, lr=0.155, c_alpha_f=170.0,
-                        c_alpha_r=300.0, track=0.2, max_steer=0.6,
-                        name='pybullet racecar (tyre stiffnesses estimated)')
 
 
 def _positive(name, value):
@@ -399,47 +382,138 @@ def steady_state_sideslip(p, R, u):
 
 @dataclass(frozen=True)
 class UndersteerFit:
-    """Least-squares K_us from circle runs (9.53): delta - L/R = K_us a_y / g."""
+    """Least-squares K_us from circle runs (9.53): delta - L/R = K_us a_y / g.
+
+    Attributes
+    ----------
+    K_us : float
+        Understeer gradient (rad).
+    residual_rms : float
+        RMS of delta - L/R - K_us a_y / g over the runs (rad).
+    residual_max : float
+        Largest |residual| (rad).
+    K_us_std : float
+        Standard error of K_us (rad) from the residuals (nan with one run).
+    n : int
+        Number of runs.
+    """
 
     K_us: float
     residual_rms: float
     n: int
+    residual_max: float = math.nan
+    K_us_std: float = math.nan
 
 
-def fit_understeer_gradient(delta, R, u, L, g=G):
+def fit_understeer_gradient(delta, R, u, L, g=G, exact_kinematic=False):
     """Identify K_us (rad) from steady-state circle runs, the test of 9.6 (9.53).
+
+    Least squares of delta - L/R = K_us a_y / g, a_y = u^2 / R (9.45), through the origin as
+    (9.53) is (with the DESIGN.md erratum: a_y / g). With ``exact_kinematic`` the low-speed
+    term is the exact Ackermann angle atan(L / R) of the rear-axle circle (9.25)-(9.27)
+    instead of its small-angle form L / R, which at delta = 0.15 rad already differs by
+    1e-3 rad, the size of K_us a_y / g of a mildly understeering car at a_y = 0.05 g.
 
     Parameters
     ----------
     delta : array_like (n,)
         Steady steering angles (rad).
     R : array_like (n,)
-        Measured turn radii (m), e.g. u / r from the yaw rate.
+        Measured turn radii (m), e.g. V / r from the yaw rate (of the rear-axle centre with
+        ``exact_kinematic``).
     u : array_like (n,)
         Speeds (m/s).
     L : float
         Wheelbase (m).
     g : float
         m/s^2.
+    exact_kinematic : bool
+        atan(L / R) in place of L / R.
 
     Returns
     -------
     UndersteerFit
-        K_us, the rms residual (rad) and the number of runs. Use runs in the linear range
-        (small a_y / g); a large residual signals tyre saturation.
+        K_us, the rms and largest residual (rad), the standard error of K_us and the number
+        of runs. Use runs in the linear range (small a_y / g); a large residual signals tyre
+        saturation or a car that (9.53) does not describe.
+
+    Example
+    -------
+    Two runs of a car with K_us = 0.05 rad (delta - L/R = 0.05 a_y / g exactly):
+
+    >>> R, u = np.array([5.0, 5.0]), np.array([2.0, 3.0])
+    >>> fit = fit_understeer_gradient(0.3 / R + 0.05 * u**2 / R / 9.81, R, u, 0.3)
+    >>> round(fit.K_us, 12), fit.residual_rms < 1e-15
+    (0.05, True)
     """
     delta, R, u = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (delta, R, u))
     if not (delta.shape == R.shape == u.shape) or delta.ndim != 1 or delta.size < 1:
         raise InputError(f'delta, R, u must be equal-length 1-D arrays; got shapes '
                          f'{delta.shape}, {R.shape}, {u.shape}')
     check_finite('delta, R, u', np.concatenate([delta, R, u]))
-    x = u * u / R / g
-    y = delta - L / R
+    if np.any(R == 0):
+        raise InputError(f'R (m) must be non-zero (inf for straight runs); got {R.tolist()}')
+    x = u * u / R / g                                                   # a_y / g (9.45)
+    y = delta - (np.arctan(L / R) if exact_kinematic else L / R)        # (9.53)
     if not np.any(np.abs(x) > 0):
         raise InputError('fit_understeer_gradient needs at least one run with a_y != 0')
     k = float(x @ y / (x @ x))
     res = y - k * x
-    return UndersteerFit(K_us=k, residual_rms=float(np.sqrt(np.mean(res ** 2))), n=delta.size)
+    n = delta.size
+    std = float(np.sqrt(res @ res / (n - 1) / (x @ x))) if n > 1 else math.nan
+    return UndersteerFit(K_us=k, residual_rms=float(np.sqrt(np.mean(res ** 2))), n=n,
+                         residual_max=float(np.max(np.abs(res))), K_us_std=std)
+
+
+def front_stiffness_for_understeer(p, K_us):
+    """C_alpha_f (N/rad) that gives ``p`` the understeer gradient K_us (rad) with its
+    C_alpha_r: (9.54) K_us = (m g / L) (lr / C_alpha_f - lf / C_alpha_r) solved for
+    C_alpha_f.
+
+    For a vehicle whose K_us is identified (circle runs, :func:`fit_understeer_gradient`) but
+    whose tyre stiffnesses are not: the model then has the measured steady-state handling.
+
+    >>> round(front_stiffness_for_understeer(PASSENGER_CAR, PASSENGER_CAR.K_us), 6)
+    80000.0
+    """
+    check_finite('K_us (rad)', K_us)
+    inv = K_us * p.L / (p.m * p.g) + p.lf / p.c_alpha_r
+    if not inv > 0:
+        raise InputError(f'K_us = {K_us} rad is out of reach with C_alpha_r = '
+                         f'{p.c_alpha_r} N/rad: it needs C_alpha_f <= 0')
+    return p.lr / inv
+
+
+#: The racecar's understeer gradient (rad), identified by ``tools/identify_kus.py`` from 14
+#: steady-state circle runs of the PyBullet plant (1-3 m/s, delta 0.05-0.2 rad, a_y <= 0.2 g):
+#: the least-squares fit of (9.53) gives 0.0598 rad, standard error 0.016, residual rms
+#: 0.0056 rad (max 0.0087). The residual is as large as the signal: PyBullet's contact
+#: friction has no slip stiffness, and the racecar's steering excess delta - atan(L/R) is
+#: nearly constant in a_y at each speed (about 0.01 rad at 1-1.5 m/s, 0.005 at 2-2.5 m/s), so
+#: (9.53) describes it only roughly. The preset, config/vehicle.yaml's ``k_us`` and the
+#: controller's feedforward (10.14) all use this value.
+RACECAR_K_US = 0.060
+
+#: pybullet_data's ``racecar/racecar.urdf`` (1:10 scale, front-steered, rear-driven).
+#: From the URDF: total mass 5.89 kg, wheelbase 0.325 m, track 0.2 m, wheel radius 0.05 m,
+#: CoG 0.155 m ahead of the rear axle (lr = 0.155, lf = 0.170), Iz about the CoG 0.248 kg m^2
+#: (every link's izz plus its m d^2 about the CoG, = pinocchio's centroidal inertia; the plant
+#: loads the URDF with URDF_USE_INERTIA_FROM_FILE; the earlier 0.12 left out the m d^2).
+#: Steering hinges are limited to +-1.0 rad in the URDF; 0.6 rad is used here.
+#: The cornering stiffnesses are ESTIMATES, not identified: PyBullet's contact friction
+#: (lateral friction 0.5) has no slip-stiffness parameter. C_alpha_r = 300 N/rad (c_r = 10 /rad
+#: of F_z,r = 30.3 N) is assumed; C_alpha_f (about 172 N/rad, c_f = 6.2 /rad of F_z,f =
+#: 27.6 N) is the one that gives the identified :data:`RACECAR_K_US` through (9.54)
+#: (:func:`front_stiffness_for_understeer`). At delta = 0.4 rad and 2 m/s the circle run gives
+#: an apparent K_us of 0.39 rad (the tyres saturate near a_y = 0.3 g): the linear model holds
+#: only in the linear range.
+_RACECAR_GEOMETRY = VehicleParams(m=5.9, Iz=0.248, lf=0.170, lr=0.155, c_alpha_f=170.0,
+                                  c_alpha_r=300.0, track=0.2, max_steer=0.6)
+RACECAR = VehicleParams(m=5.9, Iz=0.248, lf=0.170, lr=0.155,
+                        c_alpha_f=front_stiffness_for_understeer(_RACECAR_GEOMETRY,
+                                                                 RACECAR_K_US),
+                        c_alpha_r=300.0, track=0.2, max_steer=0.6,
+                        name='pybullet racecar (K_us identified, tyre stiffnesses estimated)')
 
 
 # ---------------------------------------------------------------------------------------------
