@@ -12,8 +12,9 @@ import numpy as np
 from bench.common import Table, time_us
 from robolab_ros.vehicle.bicycle import RACECAR
 from robolab_ros.vehicle.lateral import (
-    AutoSwitchController, LateralLQR, LateralLQRParams, PathController, PathControllerParams,
-    PreviewController, PreviewParams, Stanley, StanleyParams, SwitchParams, preview_offset)
+    AutoSwitchController, LateralLQR, LateralLQRParams, LateralMPC, LateralMPCParams,
+    PathController, PathControllerParams, PreviewController, PreviewParams, Stanley,
+    StanleyParams, SwitchParams, discrete_error_model, preview_offset)
 from robolab_ros.vehicle.path import Path, PathTracker
 
 REPEAT = 3000
@@ -33,6 +34,8 @@ def run():
     switch = AutoSwitchController(path, preview, SwitchParams(max_steer=p.max_steer))
     lqr = LateralLQR(p, LateralLQRParams(q=(10.0, 0.0, 1.0, 0.0), r=1.0,
                                          speeds=(0.5, 1.0, 2.0, 3.0, 5.0)))
+    dlqr_law = LateralLQR(p, LateralLQRParams(q=(4.0, 0.0, 1.0, 0.0), r=1.0, dt=0.02,
+                                              speeds=(0.5, 1.0, 1.5, 2.0, 2.5, 3.0)))
     y_e, psi_e = 0.05, -0.02
     state = {'k': 0}
 
@@ -51,6 +54,10 @@ def run():
         ('auto-switch path/preview (10.4.1)', auto_switch),
         ('LQR, gain-scheduled (error model)',
          lambda: lqr.update(y_e, 0.01, psi_e, -0.02, kappa, u, 0.01)),
+        ('LQR, discrete at 50 Hz (10.12)',
+         lambda: dlqr_law.update(y_e, 0.01, psi_e, -0.02, kappa, u, 0.02)),
+        ('MPC, N = 25 at 50 Hz, warm-started', _mpc_tick(p, u, True)),
+        ('MPC, N = 25 at 50 Hz, cold (reset every tick)', _mpc_tick(p, u, False)),
     ]
     table = Table('Lateral control law, one tick (racecar, 2 m/s)',
                   ['law', 'median (us)', 'p99 (us)'])
@@ -78,6 +85,22 @@ def run():
         med, p99 = time_us(fn, REPEAT)
         proj.rows.append([name, med, p99])
     return [table, proj, _planner_table()]
+
+
+def _mpc_tick(p, u, warm):
+    """One MPC tick in a closed loop on the sampled error model, the curvature switching
+    between 0 and +-0.5 1/m every second (the solver sees a changing problem)."""
+    mpc = LateralMPC(p, LateralMPCParams(), warm_start=warm)
+    Ad, Bd, Ed = discrete_error_model(p, u, 0.02)
+    st = {'x': np.array([0.1, 0.0, 0.05, 0.0]), 'k': 0}
+
+    def tick():
+        kappa = (0.0, 0.5, 0.0, -0.5)[(st['k'] // 50) % 4]
+        st['k'] += 1
+        cmd = mpc.update(*st['x'], kappa, u, 0.02)
+        st['x'] = Ad @ st['x'] + Bd[:, 0] * cmd.delta + Ed[:, 0] * u * kappa
+        return cmd
+    return tick
 
 
 def _planner_table():

@@ -34,7 +34,7 @@ vehicle_planner:
 
 vehicle_lateral_controller:
   ros__parameters:
-    # stanley | path | preview | auto
+    # stanley | path | preview | auto | lqr | mpc
     law: path
     control_rate: 50.0
     speed: 2.0
@@ -43,6 +43,17 @@ vehicle_lateral_controller:
     stanley_k_soft: 1.0
     path_k_y: 1.0
     path_x_la: 0.5
-    # K_us of the racecar identified from steady-state circle runs (README, "vehicle")
-    k_us: 0.03
+    # K_us of the racecar identified from steady-state circle runs by tools/identify_kus.py
+    # (= RACECAR.K_us of robolab_ros/vehicle/bicycle.py; README, "vehicle")
+    k_us: 0.06
     preview_k_ym: 0.5
+    # lqr and mpc: weights on (y_e, y_e_dot, psi_e, psi_e_dot), the error model sampled at
+    # control_rate over these speeds
+    lqr_q: [4.0, 0.0, 1.0, 0.0]
+    lqr_r: 1.0
+    mpc_q: [4.0, 0.0, 1.0, 0.0]
+    mpc_r: 1.0
+    mpc_r_rate: 1.0
+    mpc_horizon: 25
+    mpc_max_steer_rate: 2.0
+    model_speeds: [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]

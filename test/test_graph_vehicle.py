@@ -25,6 +25,7 @@ from scipy.spatial import cKDTree
 from std_msgs.msg import Bool, Float64MultiArray
 
 from robolab_ros.launch.harness import Launched, Monitor, graph_env
+from robolab_ros.vehicle.lateral_loop import MODE_CODES
 from robolab_ros.vehicle.planning import scenario_path
 from support import reserve_domain_id, start, stop, wait_for
 
@@ -33,7 +34,7 @@ LR = 0.155          # racecar rear axle -> CoG (m), config/vehicle.yaml
 CONTROL_RATE = 50.0
 DIAG = ('t', 'y_e', 'psi_e', 'delta', 'kappa', 's', 'distance_to_end', 'speed_cmd', 'u',
         'mode', 'y_e_front', 'y_m', 'odom_age', 'saturated')
-MODES = {0: 'stanley', 1: 'path', 2: 'preview', 3: 'hold', 4: 'stopped'}
+MODES = {0: 'stanley', 1: 'path', 2: 'preview', 3: 'hold', 4: 'stopped', 5: 'lqr', 6: 'mpc'}
 PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -96,6 +97,10 @@ class Run:
     def max_error_after(self, t_skip=1.0):
         return float(self.err[self.t > self.t_start + t_skip].max())
 
+    def rms_error_after(self, t_skip=1.0):
+        e = self.err[self.t > self.t_start + t_skip]
+        return float(np.sqrt(np.mean(e * e)))
+
     def final_distance_to_end(self):
         return float(np.hypot(self.cog[-1, 0] - self.px[-1], self.cog[-1, 1] - self.py[-1]))
 
@@ -108,7 +113,8 @@ class Run:
 
     def report(self, title):
         ticks, worst = self.tick_stats()
-        print(f'\n{title}: max CoG lateral error after 1 s {self.max_error_after():.4f} m, '
+        print(f'\n{title}: CoG lateral error after 1 s: rms {self.rms_error_after():.4f} m, '
+              f'max {self.max_error_after():.4f} m, '
               f'final distance to the end {self.final_distance_to_end():.4f} m, '
               f'{self.t[-1] - self.t_start:.2f} s of sim time at a real-time factor of '
               f'{self.rtf:.2f}, control ticks {100 * ticks:.1f} % of those due (largest '
@@ -167,7 +173,7 @@ DLC = scenario_path('double_lane_change', scale=0.1)
 CIRCLE = scenario_path('circle', radius=2.0, angle=2 * math.pi)
 
 
-@pytest.mark.parametrize('law', ['stanley', 'path'])
+@pytest.mark.parametrize('law', ['stanley', 'path', 'lqr', 'mpc'])
 @pytest.mark.parametrize('name,path', [('double lane change', DLC), ('circle R = 2 m', CIRCLE)])
 def test_racecar_tracks_at_2_mps(law, name, path):
     run = drive(law, path)
@@ -177,9 +183,15 @@ def test_racecar_tracks_at_2_mps(law, name, path):
     dense = np.array([path.sample(s)[:2] for s in sd])
     dev = cKDTree(dense).query(np.c_[run.px, run.py])[0]
     assert dev.max() < 0.005
-    assert run.max_error_after(1.0) < 0.15
+    # measured on a quiet 2-core machine (rms / max, m): lane change stanley 0.0017 / 0.0047,
+    # path 0.0046 / 0.0133, lqr 0.0026 / 0.0062, mpc 0.0026 / 0.0064; circle stanley
+    # 0.0078 / 0.0122, path 0.0126 / 0.0223, lqr 0.0111 / 0.0145, mpc 0.0130 / 0.0165 (the
+    # circle's steady offset: (9.53)'s K_us describes the racecar only roughly, bicycle.py).
+    # About 2x the worst for a loaded machine, where late ticks add error
+    assert run.rms_error_after(1.0) < 0.025
+    assert run.max_error_after(1.0) < 0.05
     assert run.final_distance_to_end() < 0.1, 'stops at the end of the plan'
-    assert set(run.col('mode')) == {0.0 if law == 'stanley' else 1.0, 4.0}
+    assert set(run.col('mode')) == {float(MODE_CODES[law]), float(MODE_CODES['stopped'])}
     ticks, _ = run.tick_stats()
     assert ticks > 0.75, 'the controller keeps up with the plant (skips few ticks)'
     assert np.all(np.abs(run.col('speed_cmd')) <= 2.0 + 1e-9)
@@ -380,11 +392,19 @@ def test_shipped_configs_resolve_and_bad_parameters_exit_2():
     assert set(out) == {'vehicle_plant', 'vehicle_planner', 'vehicle_lateral_controller'}
     assert out['vehicle_plant']['max_steer'] == out['vehicle_lateral_controller']['max_steer']
     assert out['vehicle_lateral_controller']['lr'] == LR
+    # one K_us: the identified racecar value in the config, the node's default and the preset
+    from robolab_ros.nodes.vehicle_lateral_controller import PARAMETERS
+    from robolab_ros.vehicle.bicycle import RACECAR, RACECAR_K_US
+    assert out['vehicle_lateral_controller']['k_us'] == pytest.approx(RACECAR_K_US, abs=1e-12)
+    assert PARAMETERS['k_us'].default == pytest.approx(RACECAR.K_us, abs=1e-12)
     out = resolve_parameters(DIFF_DRIVE,
                              load_config(os.path.join(config_dir(), 'diff_drive.yaml')))
     assert out['diff_drive_plant']['robot_description'] == 'husky'
     for args, fragment in (
-            (['vehicle_lateral_controller.law=bogus'], "'stanley', 'path', 'preview', 'auto'"),
+            (['vehicle_lateral_controller.law=bogus'],
+             "'stanley', 'path', 'preview', 'auto', 'lqr', 'mpc'"),
+            (['vehicle_lateral_controller.mpc_horizon=0'], "'mpc_horizon'"),
+            (['vehicle_lateral_controller.lqr_q=[1.0,0.0,-1.0,0.0]'], "'lqr_q'"),
             (['vehicle_planner.scenario=figure8'], "'double_lane_change'"),
             (['vehicle_plant.reference_timeout=0'], "'reference_timeout'")):
         cmd = [sys.executable, '-m', 'robolab_ros.cli', 'launch', 'vehicle']

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from robolab_ros.vehicle.bicycle import RACECAR
-from robolab_ros.vehicle.lateral import (AutoSwitchController, PathController,
+from robolab_ros.vehicle.lateral import (AutoSwitchController, LateralLQR, LateralLQRParams,
+                                         LateralMPC, LateralMPCParams, PathController,
                                          PathControllerParams, PreviewController,
                                          PreviewParams, Stanley, StanleyParams, SwitchParams)
 from robolab_ros.vehicle.lateral_loop import DIAGNOSTICS_LAYOUT, MODE_CODES, LateralLoop
@@ -115,3 +116,27 @@ def test_brakes_into_the_end_and_stays_stopped():
 def test_an_unknown_law_is_refused():
     with pytest.raises(ValueError, match="law 'pid'"):
         loop('pid')
+    with pytest.raises(ValueError, match="law 'mpc' needs"):
+        loop('mpc')
+
+
+def test_lqr_takes_the_error_rates_from_the_odometry_twist():
+    """Straight plan, aligned: y_e_dot is the CoG's lateral speed v + lr r (base_link is the
+    rear axle), psi_e_dot the yaw rate (10.9)-(10.10); delta = -K x, no feedforward."""
+    lqr = LateralLQR(RACECAR, LateralLQRParams(q=(4.0, 0.0, 1.0, 0.0), r=1.0,
+                                               speeds=(1.0, 2.0, 3.0), dt=0.02))
+    lp = loop('lqr', lqr=lqr)
+    u, v, r = 2.0, 0.03, 0.2
+    lp.set_odometry(1.0, 2.0, 0.1, 0.0, u, v, r)
+    tick = lp.update(1.0, 0.02)
+    K = lqr.gain(u)
+    assert tick.delta == pytest.approx(-K @ [0.1, v + LR * r, 0.0, r], abs=1e-9)
+    assert tick.mode == 'lqr' and diag(tick)['mode'] == MODE_CODES['lqr']
+
+
+def test_mpc_law_steers_within_its_rate_limit_from_the_loop():
+    mpc = LateralMPC(RACECAR, LateralMPCParams(speeds=(2.0,), max_steer_rate=1.0))
+    lp = loop('mpc', mpc=mpc)
+    lp.set_odometry(1.0, 2.0, 0.3, 0.0, 2.0)        # 0.3 m left of the path: steer right
+    tick = lp.update(1.0, 0.02)
+    assert tick.mode == 'mpc' and tick.delta == pytest.approx(-1.0 * 0.02, abs=1e-6)

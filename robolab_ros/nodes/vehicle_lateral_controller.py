@@ -21,7 +21,18 @@ Laws (``law``):
   ahead of the CoG;
 - ``auto``: the path law while the lane is visible (``/lane_visible`` not false), the
   preview law on the lead vehicle while it is not, switched bumplessly with hysteresis
-  (10.4.1, :class:`~robolab_ros.vehicle.lateral.AutoSwitchController`).
+  (10.4.1, :class:`~robolab_ros.vehicle.lateral.AutoSwitchController`);
+- ``lqr``: delta = -K(u) x + delta_ff (10.11)-(10.13) on x = (y_e, y_e_dot, psi_e,
+  psi_e_dot), K the discrete LQR of the error model (10.6)-(10.10) sampled at
+  ``control_rate``, weights ``lqr_q``, ``lqr_r``, scheduled over ``model_speeds``;
+- ``mpc``: the error model's MPC over ``mpc_horizon`` ticks with the hard limits
+  ``max_steer`` and ``mpc_max_steer_rate``, weights ``mpc_q``, ``mpc_r``, ``mpc_r_rate``,
+  warm-started each tick.
+
+The vehicle model of ``lqr`` and ``mpc`` is the racecar preset with ``wheelbase``, ``lr``,
+``max_steer`` and the front cornering stiffness that gives it ``k_us`` (9.54), so the model
+and the feedforward share one K_us. The gains and QPs are made at start (read-only
+parameters).
 
 Speed: ``speed`` until the end comes within braking distance, then sqrt(2 decel d) (d the
 distance of the CoG to the end), 0 once the end is reached: the vehicle stops there.
@@ -45,19 +56,36 @@ from std_msgs.msg import (Bool, Float64MultiArray, MultiArrayDimension, MultiArr
                           String)
 
 from robolab_ros.errors import InputError
-from robolab_ros.ros.params import Param, declare_all, non_negative, one_of, positive
+from robolab_ros.ros.params import (Param, declare_all, finite_list, non_negative, one_of,
+                                    positive)
 from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.qos import PLAN_QOS
 from robolab_ros.ros.topics import (BICYCLE_REFERENCE, LANE_VISIBLE, LATERAL_DIAGNOSTICS,
                                     LATERAL_MODE, LEAD_VEHICLE, ODOM, PLAN)
-from robolab_ros.vehicle.bicycle import RACECAR, yaw_rate_from_steer
-from robolab_ros.vehicle.lateral import (AutoSwitchController, PathController,
+from robolab_ros.vehicle.bicycle import (RACECAR, front_stiffness_for_understeer,
+                                         yaw_rate_from_steer)
+from robolab_ros.vehicle.lateral import (AutoSwitchController, LateralLQR, LateralLQRParams,
+                                         LateralMPC, LateralMPCParams, PathController,
                                          PathControllerParams, PreviewController,
                                          PreviewParams, Stanley, StanleyParams, SwitchParams)
 from robolab_ros.vehicle.lateral_loop import DIAGNOSTICS_LAYOUT, LAWS, LateralLoop
 from robolab_ros.vehicle.planning import path_from_poses
+
+def _weights(v):
+    return None if finite_list(4)(v) is None and min(v) >= 0 else '4 finite weights >= 0'
+
+
+def _horizon(v):
+    return None if 1 <= v <= 200 else 'an integer in 1..200'
+
+
+def _speeds(v):
+    ok = finite_list()(v) is None and len(v) >= 1 and v[0] > 0 and \
+        all(b > a for a, b in zip(v, v[1:]))
+    return None if ok else 'a non-empty increasing list of speeds > 0'
+
 
 PARAMETERS = {
     'law': Param('path', 'lateral control law', one_of(*LAWS)),
@@ -75,8 +103,8 @@ PARAMETERS = {
     'path_k_y': Param(1.0, 'path controller lateral gain k_y, rad/m', positive, live=True),
     'path_x_la': Param(0.5, 'path controller look-ahead x_la, m (k_psi = k_y x_la)',
                        non_negative, live=True),
-    'k_us': Param(0.03, 'understeer gradient K_us of the feedforward (10.14), rad '
-                  '(identified from circle runs of the racecar, see README)',
+    'k_us': Param(RACECAR.K_us, 'understeer gradient K_us of the feedforward (10.14) and of '
+                  "the 'lqr'/'mpc' model, rad (identified by tools/identify_kus.py)",
                   lambda v: None if math.isfinite(v) else 'a finite number', live=True),
     'sideslip_feedforward': Param(True, 'add the sideslip term -k_psi beta_ss of (10.13)',
                                   live=True),
@@ -93,6 +121,21 @@ PARAMETERS = {
     'odom_timeout': Param(0.5, '/odom older than this: command a stop, s', positive, live=True),
     'search_ahead': Param(1.0, 'projection search window per tick, m (> distance per tick)',
                           positive, live=True),
+    'lqr_q': Param([4.0, 0.0, 1.0, 0.0], "'lqr': diagonal weights on (y_e, y_e_dot, psi_e, "
+                   'psi_e_dot), 1/m^2, s^2/m^2, 1/rad^2, s^2/rad^2', _weights),
+    'lqr_r': Param(1.0, "'lqr': steering weight, 1/rad^2", positive),
+    'mpc_q': Param([4.0, 0.0, 1.0, 0.0], "'mpc': diagonal weights on the deviation of (y_e, "
+                   'y_e_dot, psi_e, psi_e_dot) from the steady state of the curve', _weights),
+    'mpc_r': Param(1.0, "'mpc': weight on the steering's deviation from its steady state, "
+                   '1/rad^2', positive),
+    'mpc_r_rate': Param(1.0, "'mpc': weight on the steering change per tick, 1/rad^2",
+                        positive),
+    'mpc_horizon': Param(25, "'mpc': prediction horizon, ticks (1..200)", _horizon),
+    'mpc_max_steer_rate': Param(2.0, "'mpc': steering-rate limit, rad/s (a hard constraint)",
+                                positive),
+    'model_speeds': Param([0.5, 1.0, 1.5, 2.0, 2.5, 3.0], "'lqr'/'mpc': increasing speeds, "
+                          'm/s, at which the error model is sampled (gains interpolated, the '
+                          'nearest QP used)', _speeds),
 }
 
 
@@ -111,6 +154,29 @@ def check_parameters(p):
     if not p.search_ahead > per_tick:
         raise InputError(f"parameter 'search_ahead' = {p.search_ahead} m must exceed the "
                          f'distance per tick speed / control_rate = {per_tick:.3f} m')
+
+
+def model_vehicle(p):
+    """The racecar preset with the parameters' geometry, steering limit and K_us (its front
+    cornering stiffness from (9.54)): the model of the 'lqr' and 'mpc' laws."""
+    vehicle = dataclasses.replace(RACECAR, lf=p.wheelbase - p.lr, lr=p.lr,
+                                  max_steer=p.max_steer)
+    return dataclasses.replace(vehicle,
+                               c_alpha_f=front_stiffness_for_understeer(vehicle, p.k_us))
+
+
+def model_laws(p):
+    """(LateralLQR or None, LateralMPC or None): the law ``p.law`` needs, made now (gains
+    and QPs at start); their validation raises InputError."""
+    dt, speeds = 1.0 / p.control_rate, tuple(p.model_speeds)
+    if p.law == 'lqr':
+        return LateralLQR(model_vehicle(p), LateralLQRParams(
+            q=tuple(p.lqr_q), r=p.lqr_r, speeds=speeds, max_steer=p.max_steer, dt=dt)), None
+    if p.law == 'mpc':
+        return None, LateralMPC(model_vehicle(p), LateralMPCParams(
+            q=tuple(p.mpc_q), r=p.mpc_r, r_rate=p.mpc_r_rate, horizon=p.mpc_horizon, dt=dt,
+            max_steer=p.max_steer, max_steer_rate=p.mpc_max_steer_rate, speeds=speeds))
+    return None, None
 
 
 def law_params(p):
@@ -137,8 +203,9 @@ class VehicleLateralController(Node):
         path_law = PathController(path_params)
         preview = PreviewController(preview_params)
         switch = AutoSwitchController(path_law, preview, switch_params)
-        self.loop = LateralLoop(p.law, stanley, path_law, preview, switch, lr=p.lr,
-                                **{name: getattr(p, name) for name in _LOOP_PARAMETERS})
+        lqr, mpc = model_laws(p)
+        self.loop = LateralLoop(p.law, stanley, path_law, preview, switch, lr=p.lr, lqr=lqr,
+                                mpc=mpc, **{name: getattr(p, name) for name in _LOOP_PARAMETERS})
         self.last_tick = None
         self.waiting_logged = False
 
@@ -161,10 +228,16 @@ class VehicleLateralController(Node):
     def _apply(self, new, changes):
         """Live tuning (ros/params.py): the start checks, new parameters of the laws
         (stateless, so nothing to carry over; the auto switch keeps its mode, timers and
-        blend), the loop's speed and timeouts; from the next tick on."""
+        blend), the loop's speed and timeouts; from the next tick on. A new ``k_us`` remakes
+        the 'lqr'/'mpc' law on the new model (the MPC keeps its last steering angle)."""
         check_parameters(new)
         stanley, path, preview, switch = law_params(new)
         loop = self.loop
+        if 'k_us' in changes and new.law in ('lqr', 'mpc'):
+            lqr, mpc = model_laws(new)
+            if mpc is not None:
+                mpc.delta_prev = loop.mpc.delta_prev
+            loop.lqr, loop.mpc = lqr, mpc
         loop.stanley.params, loop.path_law.params = stanley, path
         loop.preview.params, loop.switch.params = preview, switch
         for name in _LOOP_PARAMETERS:
@@ -181,13 +254,15 @@ class VehicleLateralController(Node):
     def _on_odom(self, msg):
         pose, tw = msg.pose.pose, msg.twist.twist
         q = pose.orientation
-        values = (pose.position.x, pose.position.y, q.x, q.y, q.z, q.w, tw.linear.x)
+        values = (pose.position.x, pose.position.y, q.x, q.y, q.z, q.w, tw.linear.x,
+                  tw.linear.y, tw.angular.z)
         if not all(math.isfinite(v) for v in values):
             self.get_logger().warn(f'dropped /odom: non-finite pose/twist {values}',
                                    throttle_duration_sec=1.0)
             return
         self.loop.set_odometry(conversions.seconds(msg.header.stamp), pose.position.x,
-                               pose.position.y, conversions.yaw(q), tw.linear.x)
+                               pose.position.y, conversions.yaw(q), tw.linear.x, tw.linear.y,
+                               tw.angular.z)
 
     def _on_plan(self, msg):
         try:

@@ -498,12 +498,17 @@ class LateralLQRParams:
         between grid points they are interpolated linearly, outside it held at the end values.
     max_steer : float
         Steering limit (rad).
+    dt : float
+        Sample time (s) of a discrete design: 0 (the default) gives the continuous LQR
+        (2.30)-(2.32); dt > 0 the discrete LQR on the zero-order-hold discretisation of the
+        error model at dt (:func:`discrete_error_model`), for a controller ticking every dt.
     """
 
     q: tuple = (1.0, 0.0, 1.0, 0.0)
     r: float = 1.0
     speeds: tuple = (1.0, 2.0, 4.0, 7.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
     max_steer: float = 0.6
+    dt: float = 0.0
 
     def __post_init__(self):
         q = np.asarray(self.q, dtype=float)
@@ -514,7 +519,36 @@ class LateralLQRParams:
                 or np.any(np.diff(sp) <= 0):
             raise InputError('LateralLQRParams.speeds must be increasing speeds > 0 (m/s); '
                              f'got {self.speeds}')
-        _check_params(self, positive=('r', 'max_steer'))
+        _check_params(self, positive=('r', 'max_steer'), nonneg=('dt',))
+
+
+def discrete_error_model(vehicle, u, dt):
+    """The error model (10.6)-(10.10) of ``vehicle`` at speed u (m/s), discretised with a
+    zero-order hold over dt (s): x[k+1] = Ad x[k] + Bd delta[k] + Ed psi_des_dot[k].
+
+    x = (y_e, y_e_dot, psi_e, psi_e_dot) (m, m/s, rad, rad/s) in this module's signs; the
+    continuous model is :func:`robolab_ros.vehicle.bicycle.error_model` (the dynamic single
+    track (9.80)-(9.81) written in the road errors, 10.3), discretised exactly by
+    :meth:`~robolab_ros.control.lti.StateSpace.discretize` (2.7)-(2.8). Returns
+    (Ad (4, 4), Bd (4, 1), Ed (4, 1)).
+    """
+    from robolab_ros.vehicle.bicycle import error_model
+
+    Ad, B = error_model(vehicle, u).discretize(dt)
+    return Ad, B[:, :1], B[:, 1:]
+
+
+def error_model_steady_state(A, B1, B2, psi_des_dot):
+    """The equilibrium of the error model on a constant curve: (x_ss (4,), delta_ss).
+
+    Solves A x + B1 delta + B2 psi_des_dot = 0 (continuous (A, B1, B2) of
+    :func:`robolab_ros.vehicle.bicycle.error_model_lpv`; a zero-order-hold discretisation has
+    the same equilibria) with y_e = 0: the state the vehicle holds when it drives the curve
+    exactly. For the linear bicycle psi_e = -beta_ss and delta_ss is (9.53).
+    """
+    M = np.hstack([A[:, 1:], B1])
+    sol = np.linalg.solve(M, -B2[:, 0] * psi_des_dot)
+    return np.r_[0.0, sol[:3]], float(sol[3])
 
 
 def error_rates(v, r, u, psi_e, kappa, y_e=0.0):
@@ -531,11 +565,14 @@ def error_rates(v, r, u, psi_e, kappa, y_e=0.0):
 class LateralLQR:
     """State-feedback LQR on the error model, delta = -K(u) x + delta_ff, scheduled in u.
 
-    The gains K(u) (1x4) on x = (y_e, y_e_dot, psi_e, psi_e_dot) come from the L2 LQR
+    The gains K(u) (1x4) on x = (y_e, y_e_dot, psi_e, psi_e_dot), the full-state feedback of
+    (10.12) with every gain chosen by the LQR, come from the L2 LQR
     (:func:`robolab_ros.control.lqr.lqr`) on (A(u), B1) of
-    :func:`robolab_ros.vehicle.bicycle.error_model_lpv` at each grid speed. The feedforward is
-    (10.13) with the LQR's heading gain: delta_ss(kappa, u) - K_3 beta_ss, which makes the
-    steady lateral error on a constant-radius curve zero.
+    :func:`robolab_ros.vehicle.bicycle.error_model_lpv` (10.6)-(10.10) at each grid speed, or
+    with ``params.dt`` > 0 from the discrete LQR (:func:`robolab_ros.control.lqr.dlqr`) on
+    its discretisation at dt (:func:`discrete_error_model`). The feedforward is (10.13) with
+    the LQR's heading gain: delta_ss(kappa, u) - K_3 beta_ss, which makes the steady lateral
+    error on a constant-radius curve zero.
 
     Parameters
     ----------
@@ -544,7 +581,7 @@ class LateralLQR:
     """
 
     def __init__(self, vehicle, params=LateralLQRParams()):
-        from robolab_ros.control.lqr import lqr
+        from robolab_ros.control.lqr import dlqr, lqr
         from robolab_ros.vehicle.bicycle import error_model_lpv
 
         self.vehicle, self.params = vehicle, params
@@ -554,8 +591,12 @@ class LateralLQR:
         self.speeds = np.asarray(params.speeds, dtype=float)
         gains, cl = [], []
         for u in self.speeds:
-            A, B1, _ = lpv.matrices(u)
-            res = lqr(A, B1, Q, R)
+            if params.dt > 0:        # (10.12) on the model sampled at the controller's rate
+                Ad, Bd, _ = discrete_error_model(vehicle, u, params.dt)
+                res = dlqr(Ad, Bd, Q, R)
+            else:
+                A, B1, _ = lpv.matrices(u)
+                res = lqr(A, B1, Q, R)
             gains.append(np.asarray(res.K, dtype=float).reshape(4))
             cl.append(np.asarray(res.closed_loop_eigenvalues))
         self.gains = np.array(gains)
@@ -589,5 +630,161 @@ class LateralLQR:
                              kappa=kappa, u=u)
         K = self.gain(u)
         x = np.array([y_e, y_e_dot, wrap_angle(psi_e), psi_e_dot])
+        # (10.11): delta_fb = -K x of (10.12), delta_ff of (10.13)
         return _command(-float(K @ x), self.feedforward(kappa, u, K), self.params.max_steer,
                         'lqr')
+
+
+# ---------------------------------------------------------------------------------------------
+# MPC on the error model, with steering and steering-rate limits
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LateralMPCParams:
+    """Weights, horizon and limits of the lateral MPC (:class:`LateralMPC`).
+
+    Attributes
+    ----------
+    q : tuple of 4 floats
+        Diagonal weights on the deviation of (y_e, y_e_dot, psi_e, psi_e_dot) from the
+        steady state of the curve (1/m^2, s^2/m^2, 1/rad^2, s^2/rad^2).
+    r : float
+        Weight on the steering's deviation from its steady-state value (1/rad^2).
+    r_rate : float
+        Weight on the steering change per sample (1/rad^2), > 0.
+    horizon : int
+        Prediction horizon N in samples (>= 1); N dt seconds.
+    dt : float
+        Sample time (s): the controller's tick.
+    max_steer : float
+        Steering limit (rad), a hard constraint on every predicted steering angle.
+    max_steer_rate : float
+        Steering-rate limit (rad/s), a hard constraint on every predicted change
+        (max_steer_rate dt per sample).
+    speeds : tuple of floats
+        Increasing speed grid (m/s, > 0): one prediction model and QP per speed, set up at
+        configure time; each tick uses the grid speed nearest the measured one.
+    """
+
+    q: tuple = (4.0, 0.0, 1.0, 0.0)
+    r: float = 1.0
+    r_rate: float = 1.0
+    horizon: int = 25
+    dt: float = 0.02
+    max_steer: float = 0.6
+    max_steer_rate: float = 2.0
+    speeds: tuple = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+
+    def __post_init__(self):
+        LateralLQRParams(q=self.q, r=self.r, speeds=self.speeds, max_steer=self.max_steer)
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, (int, np.integer)) \
+                or self.horizon < 1:
+            raise InputError(f'LateralMPCParams.horizon must be an integer >= 1 (samples); '
+                             f'got {self.horizon!r}')
+        _check_params(self, positive=('r_rate', 'dt', 'max_steer_rate'))
+
+
+class LateralMPC:
+    """Linear MPC on the error model (10.6)-(10.10) with steering and steering-rate limits.
+
+    Prediction model: the error model sampled at dt (:func:`discrete_error_model`, the
+    controller's rate), with the state augmented by the previous steering angle and the road's
+    yaw rate, z = (y_e, y_e_dot, psi_e, psi_e_dot, delta_prev, psi_des_dot), and the steering
+    change d_delta as the input:
+
+        x+ = Ad x + Bd (delta_prev + d_delta) + Ed psi_des_dot,
+        delta_prev+ = delta_prev + d_delta,   psi_des_dot+ = psi_des_dot.
+
+    So |delta| <= max_steer is a bound on a state and |d_delta| <= max_steer_rate dt one on
+    the input, both hard constraints of :class:`~robolab_ros.control.mpc.LinearMPC`; the road
+    term stays in the model without an affine term. The curvature at the projection is held
+    over the horizon (psi_des_dot = u_grid kappa). The cost weighs the deviation from the
+    curve's steady state (x_ss, delta_ss) of :func:`error_model_steady_state` (so the steady
+    lateral error on a constant curve is zero, as with the feedforward (10.13)) and the
+    steering change; the terminal weight is the discrete LQR's Riccati solution of the
+    (stabilisable) first five states, so that far from the limits the MPC is the
+    infinite-horizon LQR of that cost. delta = delta_ss + delta_fb (10.11).
+
+    Each tick is warm-started from the last solution shifted by one step (LinearMPC), unless
+    ``warm_start`` is False (every solve cold, for comparison). A failed solve holds the
+    steering (d_delta = 0) and counts in ``failures``.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+    params : LateralMPCParams
+    warm_start : bool
+    """
+
+    def __init__(self, vehicle, params=LateralMPCParams(), warm_start=True):
+        from robolab_ros.control.lqr import dlqr
+        from robolab_ros.control.mpc import LinearMPC
+        from robolab_ros.vehicle.bicycle import error_model_lpv
+
+        self.vehicle, self.params, self.warm_start = vehicle, params, warm_start
+        self.speeds = np.asarray(params.speeds, dtype=float)
+        lpv = error_model_lpv(vehicle)
+        q = np.asarray(params.q, dtype=float)
+        Qz = np.diag(np.r_[q, params.r, 0.0])
+        Rz = np.array([[float(params.r_rate)]])
+        step = params.max_steer_rate * params.dt
+        inf = np.inf
+        self._models, self._mpcs = [], []
+        for u in self.speeds:
+            Ad, Bd, Ed = discrete_error_model(vehicle, u, params.dt)
+            Az = np.zeros((6, 6))
+            Az[:4, :4], Az[:4, 4:5], Az[:4, 5:6] = Ad, Bd, Ed
+            Az[4, 4] = Az[5, 5] = 1.0
+            Bz = np.r_[Bd[:, 0], 1.0, 0.0].reshape(6, 1)
+            P5 = dlqr(Az[:5, :5], Bz[:5], Qz[:5, :5], Rz).P
+            Qf = np.zeros((6, 6))
+            Qf[:5, :5] = P5
+            self._models.append(lpv.matrices(u))
+            self._mpcs.append(LinearMPC(
+                Az, Bz, Qz, Rz, params.horizon, Qf=Qf,
+                x_min=[-inf] * 4 + [-params.max_steer, -inf],
+                x_max=[inf] * 4 + [params.max_steer, inf], u_min=[-step], u_max=[step]))
+        self.reset()
+
+    def reset(self):
+        """Steering back to 0, every warm start forgotten."""
+        for m in self._mpcs:
+            m.reset()
+        self._active = None
+        self.delta_prev = 0.0
+        self.failures = 0
+        self.last_result = None
+
+    def grid_index(self, u):
+        """Index of the grid speed nearest u (m/s)."""
+        return int(np.argmin(np.abs(self.speeds - u)))
+
+    def steady_state(self, kappa, i):
+        """(z_ref (6,), delta_ss) of the curve kappa (1/m) in the model of grid speed i."""
+        w = self.speeds[i] * kappa
+        x_ss, d_ss = error_model_steady_state(*self._models[i], w)
+        return np.r_[x_ss, d_ss, w], d_ss
+
+    def update(self, y_e, y_e_dot, psi_e, psi_e_dot, kappa, u, dt=0.0):
+        """Steering command from the errors and their rates (m, m/s, rad, rad/s), the
+        curvature kappa (1/m) and the speed u (m/s); the solve is in ``last_result``
+        (:class:`~robolab_ros.control.mpc.MPCResult`)."""
+        check_finite_scalars(y_e=y_e, y_e_dot=y_e_dot, psi_e=psi_e, psi_e_dot=psi_e_dot,
+                             kappa=kappa, u=u)
+        i = self.grid_index(u)
+        mpc = self._mpcs[i]
+        if i != self._active or not self.warm_start:
+            mpc.reset()          # its last solution is not of this run's last tick
+            self._active = i
+        z_ref, d_ss = self.steady_state(kappa, i)
+        z0 = np.array([y_e, y_e_dot, wrap_angle(psi_e), psi_e_dot, self.delta_prev, z_ref[5]])
+        res = mpc.solve(z0, x_ref=z_ref)
+        self.last_result = res
+        if res.feasible:
+            delta = self.delta_prev + float(res.u[0])
+        else:
+            self.failures += 1
+            delta = self.delta_prev
+        cmd = _command(delta - d_ss, d_ss, self.params.max_steer, 'mpc')
+        self.delta_prev = cmd.delta
+        return cmd

@@ -13,7 +13,17 @@ gives the steering angle:
   else on the plan point ``preview_x_la`` ahead of the CoG (10.18);
 - ``auto``: the path law while the lane is visible, the preview law on the lead vehicle
   while it is not, switched bumplessly (:class:`~robolab_ros.vehicle.lateral.
-  AutoSwitchController`).
+  AutoSwitchController`);
+- ``lqr``: full-state feedback (10.12) on the CoG errors and their rates with the discrete
+  LQR's gains and the feedforward (10.13) (:class:`~robolab_ros.vehicle.lateral.LateralLQR`);
+- ``mpc``: the error model's MPC with steering and steering-rate limits, warm-started each
+  tick (:class:`~robolab_ros.vehicle.lateral.LateralMPC`).
+
+The error rates of ``lqr`` and ``mpc`` come from the odometry's twist: the CoG's lateral
+speed v = v_base + lr r (base_link is the rear-axle centre) and the yaw rate r give
+y_e_dot and psi_e_dot by the path-frame kinematics (10.9)-(10.10)
+(:func:`~robolab_ros.vehicle.lateral.error_rates`); a driver that reports no lateral speed
+(v_base = 0) leaves out the sideslip.
 
 Speed: ``speed`` until the end of the plan is within braking distance, then
 sqrt(2 decel d), and 0 once the end is reached (the vehicle stops there and stays). Odometry
@@ -24,11 +34,11 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-from robolab_ros.vehicle.lateral import preview_offset_from_target
+from robolab_ros.vehicle.lateral import error_rates, preview_offset_from_target
 from robolab_ros.vehicle.path import PathTracker
 from robolab_ros.vehicle.planning import approach_speed, point_in_body
 
-LAWS = ('stanley', 'path', 'preview', 'auto')
+LAWS = ('stanley', 'path', 'preview', 'auto', 'lqr', 'mpc')
 
 #: Fields of :attr:`LateralTick.diagnostics`, in order. t: sim time (s); y_e, psi_e: CoG
 #: lateral (m, left +) and heading (rad) error against the plan; delta: commanded steering
@@ -39,7 +49,8 @@ LAWS = ('stanley', 'path', 'preview', 'auto')
 #: delta was clipped to max_steer.
 DIAGNOSTICS_LAYOUT = ('t', 'y_e', 'psi_e', 'delta', 'kappa', 's', 'distance_to_end',
                       'speed_cmd', 'u', 'mode', 'y_e_front', 'y_m', 'odom_age', 'saturated')
-MODE_CODES = {'stanley': 0, 'path': 1, 'preview': 2, 'hold': 3, 'stopped': 4}
+MODE_CODES = {'stanley': 0, 'path': 1, 'preview': 2, 'hold': 3, 'stopped': 4, 'lqr': 5,
+              'mpc': 6}
 
 
 @dataclass
@@ -58,16 +69,20 @@ class LateralLoop:
     """State and policy of the lateral controller (the module docstring).
 
     ``stanley``, ``path_law``, ``preview`` and ``switch`` are the laws of
-    :mod:`robolab_ros.vehicle.lateral`, built from the node's parameters; the keyword
+    :mod:`robolab_ros.vehicle.lateral`, built from the node's parameters, and so are ``lqr``
+    (a LateralLQR) and ``mpc`` (a LateralMPC), needed only by their laws; the other keyword
     arguments are the node's parameters of the same names (m, s, m/s, m/s^2).
     """
 
     def __init__(self, law, stanley, path_law, preview, switch, *, lr, speed, decel,
                  preview_x_la, lead_timeout, lane_timeout, odom_timeout, search_ahead,
-                 end_tolerance):
+                 end_tolerance, lqr=None, mpc=None):
         if law not in LAWS:
             raise ValueError(f'law {law!r}; expected one of {LAWS}')
+        if (law == 'lqr' and lqr is None) or (law == 'mpc' and mpc is None):
+            raise ValueError(f'law {law!r} needs its controller object; got None')
         self.law = law
+        self.lqr, self.mpc = lqr, mpc
         self.stanley, self.path_law, self.preview, self.switch = (stanley, path_law, preview,
                                                                   switch)
         self.lr, self.speed, self.decel = lr, speed, decel
@@ -76,7 +91,7 @@ class LateralLoop:
         self.odom_timeout = odom_timeout
         self.search_ahead, self.end_tolerance = search_ahead, end_tolerance
         self.path = self.tracker = self.front_tracker = None
-        self.odom = None            # (t, x, y, psi, u)
+        self.odom = None            # (t, x, y, psi, u, v, r)
         self.lead = None            # (t, x, y) in base_link
         self.lane_false_at = None   # time of the last "lane not visible"
         self.finished = False
@@ -94,9 +109,10 @@ class LateralLoop:
         self.switch.reset()
         self.finished = False
 
-    def set_odometry(self, t, x, y, psi, u):
-        """Rear-axle pose (m, m, rad) and forward speed (m/s), stamped t s."""
-        self.odom = (t, x, y, psi, u)
+    def set_odometry(self, t, x, y, psi, u, v=0.0, r=0.0):
+        """Rear-axle pose (m, m, rad), forward and lateral speed (m/s) and yaw rate (rad/s),
+        stamped t s."""
+        self.odom = (t, x, y, psi, u, v, r)
 
     def set_lead(self, t, x, y):
         """The lead vehicle's position in base_link (m), stamped t s."""
@@ -116,7 +132,7 @@ class LateralLoop:
         and a plan have come."""
         if not self.ready:
             return None
-        t_odom, x, y, psi, u = self.odom
+        t_odom, x, y, psi, u, v, r = self.odom
         odom_age = now - t_odom
         if odom_age > self.odom_timeout:
             return LateralTick(0.0, 0.0, odom_age=odom_age)
@@ -132,6 +148,11 @@ class LateralLoop:
             cmd = self.stanley.update(front.y_e, front.psi_e, u, dt)
         elif self.law == 'path':
             cmd = self.path_law.update(proj.y_e, proj.psi_e, proj.curvature, u, dt)
+        elif self.law in ('lqr', 'mpc'):
+            y_e_dot, psi_e_dot = error_rates(v + self.lr * r, r, u, proj.psi_e,
+                                             proj.curvature, proj.y_e)   # (10.9)-(10.10)
+            law = self.lqr if self.law == 'lqr' else self.mpc
+            cmd = law.update(proj.y_e, y_e_dot, proj.psi_e, psi_e_dot, proj.curvature, u, dt)
         elif self.law == 'preview':
             if y_m is None:
                 px, py, _, _ = self.tracker.point_ahead(self.preview_x_la)
