@@ -64,6 +64,11 @@ joint_controller:
     velocity_kp: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
     velocity_ki: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     reference_omega_n: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
+    # PID (2.28) of the position/velocity interfaces: derivative filter Kd/(tau_f s + 1), s
+    # (0 = none); the command is limited to the URDF's position/velocity limits, with
+    # anti-windup clamp | back_calculation | none
+    tau_f: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    anti_windup: clamp
     # effort interface: computed_torque | inertia_pd | pd_gravity (3.6)
     effort_law: computed_torque
     effort_kp: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]   # 1/s^2 (omega_n^2)
@@ -97,6 +102,9 @@ endpoint_controller:
     force_admittance: [0.002, 0.002, 0.002, 0.02, 0.02, 0.02]  # (3.16), m/(N s)
     force_damping: [60.0, 60.0, 60.0, 0.1, 0.1, 0.1]
     force_axes: [false, false, true, false, false, false]   # base-frame axes x y z rx ry rz
+    # F_m of the force laws: sensor (wrist F/T) | joint_torques (F = J^-T (tau - C qd - G),
+    # (4.9), from the /joint_states effort; velocity interface only)
+    wrench_source: sensor
     dynamics: full                     # none | gravity | full (torque laws)
     null_space_task: posture           # none | posture | joint_limits | manipulability
     posture: [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]

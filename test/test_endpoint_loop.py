@@ -121,3 +121,107 @@ def test_a_stale_sensor_holds_the_pose_and_hands_back_without_a_command_jump(iiw
     assert z[90] < z[0] - 1e-4                            # moving while fresh
     assert abs(z[250] - z[120]) < 1e-6                    # held while stale
     assert z[390] < z[305] - 1e-4                         # moving again after the hand-back
+
+
+# -- F_m from the joint torques (4.9) ----------------------------------------------------------
+
+def _torques_of(F, q, qd=ZERO):
+    """tau of pinocchio's RNEA (qdd = 0) with the wrench F (base axes, about the tip) that
+    the endpoint exerts on the environment: the environment's -F on the tip's joint."""
+    model = pin.buildModelFromUrdf(iiwa_urdf_path())
+    data = model.createData()
+    jid = model.getJointId('lbr_iiwa_joint_7')
+    pin.forwardKinematics(model, data, np.asarray(q))
+    oMi = data.oMi[jid]
+    on_tool = pin.SE3(np.eye(3), oMi.translation).act(pin.Force(-F[:3], -F[3:]))
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    fext[jid] = oMi.actInv(on_tool)
+    return pin.rnea(model, data, np.asarray(q), np.asarray(qd), ZERO, fext)
+
+
+def test_joint_torques_source_gives_the_wrench_the_torques_hold(iiwa):
+    loop = EndpointLoop(iiwa, params(mode='endpoint_force'), wrench_timeout=0.2,
+                        wrench_source='joint_torques')
+    F = np.array([1.0, -2.0, -10.0, 0.1, 0.2, -0.3])
+    qd = np.linspace(-0.3, 0.3, 7)
+    first = loop.update(0.0, READY, qd, _torques_of(F, READY, qd))
+    np.testing.assert_allclose(first.wrench, F, atol=1e-9)
+    # the force axis (z) acts on it: F_r = F_m there -> no force-axis motion (3.16)
+    loop.set_wrench_reference(F, 'base')
+    tick = loop.update(DT, READY, ZERO, _torques_of(F, READY))
+    np.testing.assert_allclose((iiwa.jacobian(READY) @ tick.command.command)[2], 0.0,
+                               atol=1e-9)
+    loop.set_wrench_reference([0.0, 0.0, -12.0, 0.0, 0.0, 0.0], 'base')
+    tick = loop.update(2 * DT, READY, ZERO, _torques_of(F, READY))
+    # pushing 2 N harder is asked: K_F (F_r - F_m) = 0.002 * -2 m/s along z
+    assert (iiwa.jacobian(READY) @ tick.command.command)[2] == pytest.approx(-0.004, rel=1e-6)
+    with pytest.raises(InputError, match="wrench_source is 'joint_torques'"):
+        loop.set_sensor_reading(0.0, IIWA_TIP_FRAME, [0, 0, 1], [0, 0, 0])
+    with pytest.raises(InputError, match='tau has length 6'):
+        loop.update(3 * DT, READY, ZERO, np.zeros(6))
+    assert loop.last_t == 2 * DT                          # the bad state changed nothing
+
+
+def test_joint_torques_without_efforts_go_stale_like_the_sensor(iiwa):
+    loop = EndpointLoop(iiwa, params(mode='endpoint_force'), wrench_timeout=0.2,
+                        wrench_source='joint_torques')
+    tau = _torques_of(np.zeros(6), READY)
+    assert loop.update(0.0, READY, ZERO, tau).wrench is not None
+    assert loop.update(0.1, READY, ZERO).wrench is not None    # the last estimate, fresh
+    lost = loop.update(0.25, READY, ZERO)
+    assert lost.wrench is None and lost.sensor_lost
+    assert loop.status() == 'holding the pose (joint-torque estimate stale)'
+    loop.update(0.26, READY, ZERO, tau)
+    assert not loop.sensor_stale
+
+
+@pytest.mark.parametrize('interface,why', [('effort', 'is its command'),
+                                           ('position', 'diverges at the shipped gains')])
+def test_joint_torques_refused_where_the_efforts_cannot_close_the_loop(iiwa, interface, why):
+    with pytest.raises(InputError, match=f"'joint_torques' with command_interface "
+                                         f"'{interface}'.*{why}"):
+        EndpointLoop(iiwa, params(mode='endpoint_force', interface=interface),
+                     wrench_timeout=0.2, wrench_source='joint_torques')
+    with pytest.raises(InputError, match="wrench_source 'ft'"):
+        EndpointLoop(iiwa, params(), wrench_timeout=0.2, wrench_source='ft')
+    EndpointLoop(iiwa, params(mode='endpoint_force', interface=interface), wrench_timeout=0.2)
+
+
+def test_node_parameter_check_names_wrench_source():
+    from types import SimpleNamespace
+
+    from robolab_ros.nodes.endpoint_controller import PARAMETERS, check_parameters
+    from robolab_ros.ros.params import ParameterError
+    p = SimpleNamespace(**{k: v.default for k, v in PARAMETERS.items()})
+    assert p.wrench_source == 'sensor'
+    check_parameters(p)
+    p.wrench_source, p.command_interface = 'joint_torques', 'velocity'
+    check_parameters(p)
+    p.command_interface = 'effort'
+    with pytest.raises(ParameterError, match="^parameter 'wrench_source' = 'joint_torques' is "
+                                             "invalid: .*command_interface 'effort'"):
+        check_parameters(p)
+
+
+def test_joint_torques_and_sensor_of_the_same_wrench_command_the_same(iiwa):
+    """The two sources of one wrench (the torques it makes, a tip-frame sensor reading of
+    its reaction) give the same commands, null-space task on: the estimate's kinematics
+    handed to the law are those it would compute itself."""
+    F = np.array([0.5, -1.0, -8.0, 0.05, 0.0, 0.1])
+    kw = dict(mode='endpoint_force', null_space_task='posture',
+              posture=READY + 0.1)
+    by_torques = EndpointLoop(iiwa, params(**kw), 0.2, wrench_source='joint_torques')
+    by_sensor = EndpointLoop(iiwa, params(**kw), 0.2)
+    for loop in (by_torques, by_sensor):
+        loop.set_wrench_reference([0.0, 0.0, -10.0, 0.0, 0.0, 0.0], 'base')
+    q = READY.copy()
+    for k in range(5):
+        t = k * DT
+        R = _tip_rotation(q)
+        by_sensor.set_sensor_reading(t, IIWA_TIP_FRAME, -R.T @ F[:3], -R.T @ F[3:])
+        a = by_sensor.update(t, q, ZERO)
+        b = by_torques.update(t, q, ZERO, _torques_of(F, q))
+        np.testing.assert_allclose(b.wrench, a.wrench, atol=1e-9)
+        if k:
+            np.testing.assert_allclose(b.command.command, a.command.command, atol=1e-12)
+            q = q + a.command.command * DT

@@ -354,15 +354,19 @@ def test_torque_line_robust_to_slow_and_lost_ticks(graph, lossy):
 # §3.6, §3.7: force regulation against the table
 # ------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('interface,lossy', [
-    ('velocity', None), ('effort', None),
+@pytest.mark.parametrize('interface,lossy,source', [
+    ('velocity', None, 'sensor'), ('effort', None, 'sensor'),
     # §3.6 acts on the measured interval between states: stable on a 250 Hz plant and on
     # one that loses 20 % of its joint states at random
-    ('effort', 'manipulator_plant.publish_rate=250.0'),
-    ('effort', 'manipulator_plant.drop_joint_states=0.2')])
-def test_force_regulation_against_the_table(graph, interface, lossy):
+    ('effort', 'manipulator_plant.publish_rate=250.0', 'sensor'),
+    ('effort', 'manipulator_plant.drop_joint_states=0.2', 'sensor'),
+    # §3.7 on F_m = J^-T (tau - C qd - G) (4.9) from the velocity motors' torques, no sensor
+    # in the loop (the plant's wrist sensor, read here, is the independent measurement)
+    ('velocity', None, 'joint_torques')])
+def test_force_regulation_against_the_table(graph, interface, lossy, source):
     g = graph('/**.mode=endpoint_force', f'/**.command_interface={interface}',
-              'endpoint_controller.dynamics=gravity', *TABLE, *([lossy] if lossy else []))
+              'endpoint_controller.dynamics=gravity',
+              f'endpoint_controller.wrench_source={source}', *TABLE, *([lossy] if lossy else []))
     g.wrench_reference([0.0, 0.0, -3.0])           # approach: push down with 3 N
     assert wait_for(lambda: len(g.wrenches(g.now() - 0.5)[1]) > 100
                     and np.all(-g.wrenches(g.now() - 0.5)[1][:, 2] > 2.0), 60), \
@@ -372,7 +376,12 @@ def test_force_regulation_against_the_table(graph, interface, lossy):
     t_step = g.now()
     g.wrench_reference([0.0, 0.0, -10.0])
     g.wait_sim(3.5)
+    readers = [i.node_name for i in g.probe.node.get_subscriptions_info_by_topic(
+        '/force_torque_sensor_broadcaster/wrench')]
     code, out = g.stop()
+    # the controller reads the sensor (through its hidden _endpoint_controller_latest
+    # helper) only when F_m comes from it
+    assert any('endpoint_controller' in n for n in readers) == (source == 'sensor'), readers
     t, w = g.wrenches(t_contact)
     # the sensor frame's z points down along the tool: the table pushes the tool up, -z
     normal = -w[:, 2]
@@ -382,11 +391,17 @@ def test_force_regulation_against_the_table(graph, interface, lossy):
                      settling_band=0.5 / abs(10.0 - normal[after][0]),
                      min_settled_fraction=0.3)
     held = normal[t >= t_step + 2.0]
-    print(f'{interface}: settling (5 % of 10 N) {m.settling_time} s, overshoot '
-          f'{m.overshoot_percent} %, steady {held.mean():.3f} N +- {held.std():.3f}')
+    print(f'{interface}, F_m from {source}: settling (5 % of 10 N) {m.settling_time} s, '
+          f'overshoot {m.overshoot_percent} %, steady {held.mean():.3f} N +- {held.std():.3f}, '
+          f'RMS error {np.sqrt(np.mean((held - 10.0) ** 2)):.4f} N, max '
+          f'{np.abs(held - 10.0).max():.4f} N over {len(held)} readings')
     assert m.settled and m.settling_time < 2.0, out[-3000:]
     assert np.all(np.abs(held - 10.0) < 0.5), (held.min(), held.max())
     assert code == 0, out[-2000:]
+    if source == 'joint_torques':
+        assert 'wrench from joint_torques' in out, out[-3000:]
+        assert 'no valid effort' not in out and 'holding the present pose' not in out, \
+            out[-3000:]
     if interface == 'effort' and lossy is None:
         # the wrist sensor agrees with the joint torques: at rest tau = G(q) - J_s^T W_env
         ts, q, _, tau = g.states(t_step + 2.5)

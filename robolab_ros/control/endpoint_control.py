@@ -611,7 +611,8 @@ class EndpointController:
         return np.zeros(self.n)
 
     # -- the tick -----------------------------------------------------------------------
-    def update(self, q, qd, dt, reference, wrench_ref=None, wrench_meas=None):
+    def update(self, q, qd, dt, reference, wrench_ref=None, wrench_meas=None,
+               kinematics=None):
         """One control tick.
 
         Parameters
@@ -628,6 +629,11 @@ class EndpointController:
         wrench_meas : array_like (6,), optional
             F_m: the measured wrench the endpoint exerts (see
             :func:`wrench_on_environment`); default zero (no sensor reading yet).
+        kinematics : tuple (T, J, (U, s, Vt)), optional
+            The endpoint pose, Jacobian and its thin SVD at ``q``, when the caller has them
+            already (the loop's joint-torque wrench estimate (4.9) needs the same), so the
+            tick does not compute them twice. Not used with ``dynamics='full'`` in the torque
+            laws (they need Jdot qd from their own kinematics pass).
 
         Returns
         -------
@@ -639,8 +645,11 @@ class EndpointController:
         dt = float(dt)
         if not (0.0 < dt < math.inf):
             raise InputError(f'dt must be a finite number > 0 s; got {dt}')
+        svd = None
         if self._full:                      # q, qd checked: the model's unchecked forms
             T, J, jdq = self.model._endpoint_state(q, qd)
+        elif kinematics is not None:
+            (T, J, svd), jdq = kinematics, None
         else:
             (T, J), jdq = self.model._endpoint_state(q, None), None
         twist = np.dot(J, qd)
@@ -649,7 +658,7 @@ class EndpointController:
         if law is None:
             return EndpointCommand(None, T, twist, e)
         F_r, F_m = _wrenches(wrench_ref, wrench_meas)
-        tick = _Tick(q, qd, dt, reference, T, J, jdq, twist, e, F_r, F_m)
+        tick = _Tick(q, qd, dt, reference, T, J, jdq, twist, e, F_r, F_m, svd)
         if law == RESOLVED_RATE or law == FORCE_ADMITTANCE:
             return self._velocity_law(tick)
         return self._torque_law(tick)
@@ -683,8 +692,7 @@ class EndpointController:
         if scale is not None:
             xdot = xdot * scale
             limited.append('task_velocity')
-        U, sv, Vt = thin_svd(J)
-        svd = (U, sv, Vt)
+        svd = thin_svd(J) if tick.svd is None else tick.svd
         qdot_n = None
         if p.null_space_task != 'none':
             qdot_n = p.null_space_gain * self._null_space_direction(q, J, svd)
@@ -817,6 +825,7 @@ class _Tick:
     e: np.ndarray
     F_r: Optional[np.ndarray]
     F_m: Optional[np.ndarray]
+    svd: Optional[tuple] = None       # thin SVD (U, s, Vt) of J, if the caller had it
 
 
 # ------------------------------------------------------------------------------------------

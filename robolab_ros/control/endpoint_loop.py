@@ -14,6 +14,19 @@ pose of the moment the reading went stale -- a second controller of the same gai
 ``endpoint_position`` mode takes over from the first one's command state, and hands it back
 when readings come again, so a lost sensor never makes the arm push blindly and the command
 does not jump at either switch.
+
+Where F_m comes from (``wrench_source``): ``'sensor'``, the wrist F/T reading
+(:meth:`EndpointLoop.set_sensor_reading`, turned into the wrench on the environment by
+:func:`~robolab_ros.control.endpoint_control.wrench_on_environment`), or ``'joint_torques'``,
+the estimate F = J^-T (tau_m - C(q, qd) qd - G(q)) (4.9) from the measured joint torques that
+come with each state (:func:`~robolab_ros.manipulator.wrench.endpoint_wrench_from_torques`,
+same sign, frame and reference point). M(q) qdd is left out of the model torque: it needs a
+differentiated qd, whose noise at 500 Hz costs more than the term is worth (in simulation,
+the table scenario on the velocity interface held 10 N to within 0.05 N without it, and
+swung by 6.6 N RMS with a finite-difference qdd). The estimate is as fresh as
+the last state that carried valid efforts; the stale rule above holds for it as for the
+sensor. :func:`check_wrench_source` says which command interfaces it may close a force loop
+on.
 """
 
 from dataclasses import dataclass, replace
@@ -24,7 +37,45 @@ import numpy as np
 from robolab_ros.control.endpoint_control import (EndpointCommand, EndpointControlParams,
                                                   EndpointController, wrench_on_environment)
 from robolab_ros.errors import InputError
+from robolab_ros.manipulator.inverses import thin_svd
+from robolab_ros.manipulator.wrench import endpoint_wrench_from_torques
 from robolab_ros.trajectories.endpoint import CartesianReference, TimedTrajectory
+
+WRENCH_SOURCES = ('sensor', 'joint_torques')
+
+
+def check_wrench_source(source, interface):
+    """Raise InputError, with the reason, when F_m cannot come from ``source`` on a robot of
+    the command ``interface`` (``'position'``, ``'velocity'`` or ``'effort'``).
+
+    ``'joint_torques'`` needs torques that measure the contact, and a force loop that stays
+    stable when closed on them:
+
+    - effort (a torque-controlled motor): the effort a plant reports is the torque it was
+      commanded (the PyBullet plant publishes exactly that; a real drive's torque tracks its
+      command), so J^-T (tau - G) at rest is the law's own last command: (3.13) would act on
+      its output, not on the contact (with K_F = 1, F_k = 2 F_r - F_(k-1), an undamped
+      oscillation);
+    - position: the effort is the position servo's torque, which at rest measures the contact
+      (0.01 N RMS against the wrist sensor in the table scenario) but in motion is the
+      stiff servo accelerating the arm toward the integrated command; (3.16) closed on it at
+      the shipped K_F = 0.002 m/(N s) diverged to hundreds of N within 0.1 s in simulation
+      (0.0005 held), so it is refused rather than left to the gain;
+    - velocity: the velocity motor's torque; the table scenario holds 10 N on it.
+    """
+    if source not in WRENCH_SOURCES:
+        raise InputError(f'wrench_source {source!r}; expected one of {WRENCH_SOURCES}')
+    if source == 'joint_torques' and interface == 'effort':
+        raise InputError("wrench_source 'joint_torques' with command_interface 'effort': the "
+                         'effort of a torque-controlled motor is its command, not a '
+                         'measurement of the contact (J^-T (tau - G) would be the force law\'s '
+                         "own output); use 'sensor', or a position-controlled robot on the "
+                         "'velocity' interface")
+    if source == 'joint_torques' and interface == 'position':
+        raise InputError("wrench_source 'joint_torques' with command_interface 'position': the "
+                         "position servo's torque follows the integrated command, and the "
+                         "force loop (3.16) closed on it diverges at the shipped gains; use "
+                         "'sensor', or the 'velocity' interface")
 
 
 @dataclass
@@ -46,10 +97,17 @@ class EndpointLoop:
     model : robolab_ros.manipulator.model.RobotModel
     params : EndpointControlParams
     wrench_timeout : float
-        s of sim time after which a wrist-sensor reading is stale.
+        s of sim time after which a wrist-sensor reading (or a joint-torque estimate) is
+        stale.
+    wrench_source : {'sensor', 'joint_torques'}
+        Where F_m comes from (module docstring, :func:`check_wrench_source`).
     """
 
-    def __init__(self, model, params: EndpointControlParams, wrench_timeout):
+    def __init__(self, model, params: EndpointControlParams, wrench_timeout,
+                 wrench_source='sensor'):
+        check_wrench_source(wrench_source, params.interface)
+        self.wrench_source = wrench_source
+        self._from_torques = wrench_source == 'joint_torques'
         self.model = model
         self.params = params
         self.wrench_timeout = float(wrench_timeout)
@@ -63,6 +121,7 @@ class EndpointLoop:
         self._stale_hold = None            # reference frozen while the F/T reading is stale
         self.wrench_reference = np.zeros(6)
         self._ft = None                    # (stamp s, frame, force (3,), torque (3,))
+        self._estimate = None              # (stamp s, F_m (6,)) from the joint torques
 
     def set_params(self, params, wrench_timeout=None):
         """Live tuning: new gains and limits (an :class:`EndpointControlParams` of the same
@@ -121,7 +180,9 @@ class EndpointLoop:
     def set_sensor_reading(self, stamp, frame, force, torque):
         """A wrist-sensor reading (the wrench the environment exerts on the tool, in the
         model frame ``frame``) stamped ``stamp`` s. Raises InputError for a non-finite
-        reading or a frame the model lacks."""
+        reading, a frame the model lacks, or a loop whose F_m comes from the joint torques."""
+        if self._from_torques:
+            raise InputError("a wrist-sensor reading, but wrench_source is 'joint_torques'")
         f, m = np.asarray(force, dtype=float), np.asarray(torque, dtype=float)
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(m))):
             raise InputError(f'non-finite wrench {f.tolist()} {m.tolist()}')
@@ -141,6 +202,10 @@ class EndpointLoop:
         return self._hold
 
     def _measured_wrench(self, q, T, t):
+        if self._from_torques:
+            if self._estimate is None or t - self._estimate[0] > self.wrench_timeout:
+                return None
+            return self._estimate[1]
         if self._ft is None:
             return None
         stamp, frame, f, m = self._ft
@@ -148,14 +213,28 @@ class EndpointLoop:
             return None
         return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
 
-    def update(self, t, q, qd):
+    def update(self, t, q, qd, effort=None):
         """One tick on the state stamped ``t`` s; None for a state not newer than the last.
-        The law acts on the measured interval since the last state, not a nominal period."""
+        The law acts on the measured interval since the last state, not a nominal period.
+
+        ``effort`` (n,), N m: the measured joint torques of this state; with
+        ``wrench_source='joint_torques'`` they give F_m (4.9) (None: the last estimate
+        stays, until it is stale). Ignored with the sensor. A malformed effort raises
+        InputError before anything changes."""
         if self.last_t is not None and t <= self.last_t:
             return None
+        kinematics = None
+        if self._from_torques and effort is not None:
+            T, J = self.model.endpoint_state(q)
+            svd = thin_svd(J)
+            est = endpoint_wrench_from_torques(self.model, q, effort, qd, dls=self.params.dls,
+                                               J=J, svd=svd)                   # (4.9)
+            self._estimate = (t, est.wrench)
+            kinematics = (T, J, svd)        # the law's tick reuses them at the same q
+        else:
+            T = self.model.fk(q)
         dt = None if self.last_t is None else t - self.last_t
         self.last_t, self.q = t, q
-        T = self.model.fk(q)
         if dt is None:
             self._hold = CartesianReference.hold(T)
             if self._pending is not None:
@@ -182,7 +261,7 @@ class EndpointLoop:
             ref = self._reference(t)
         if dt is None:
             return EndpointTick(T, ref, None, F_m, lost)
-        out = ctrl.update(q, qd, dt, ref, self.wrench_reference, F_m)
+        out = ctrl.update(q, qd, dt, ref, self.wrench_reference, F_m, kinematics)
         return EndpointTick(out.T, ref, out, F_m, lost)
 
     def status(self):
@@ -190,5 +269,6 @@ class EndpointLoop:
         if self.last_t is None:
             return 'no joint state yet'
         if self._stale_hold is not None:
-            return 'holding the pose (force/torque reading stale)'
+            what = 'joint-torque estimate' if self._from_torques else 'force/torque reading'
+            return f'holding the pose ({what} stale)'
         return 'following a trajectory' if self.trajectory is not None else 'holding the pose'

@@ -20,7 +20,12 @@ is zero; before any trajectory the controller holds the pose it measured first);
 ``/endpoint_controller/wrench_reference`` (geometry_msgs/WrenchStamped: the wrench the
 endpoint should exert on the environment, in ``base_frame`` or, with that ``frame_id``, in
 the tip frame); ``/force_torque_sensor_broadcaster/wrench`` (the wrist sensor: the wrench the
-environment exerts on the tool, in the sensor frame named by ``header.frame_id``).
+environment exerts on the tool, in the sensor frame named by ``header.frame_id``), or,
+with ``wrench_source: joint_torques``, no sensor: F_m is estimated from the ``effort`` of each
+``/joint_states`` (the motors' torques), F = J^-T (tau - C(q, qd) qd - G(q)) (4.9), and the
+node does not subscribe to the sensor (see
+:func:`~robolab_ros.control.endpoint_loop.check_wrench_source` for the command interfaces
+that allows).
 
 Diagnostics, in the endpoint modes: ``/endpoint_controller/reference`` (PoseStamped, the
 sampled reference pose) and ``/endpoint_controller/wrench`` (WrenchStamped, F_m: the
@@ -29,9 +34,10 @@ both at the control rate. In joint mode the node only computes and publishes the
 only while ``/endpoint_controller/pose`` has a subscriber (it follows ``/joint_states`` from
 the moment one matches).
 
-Safety: in ``endpoint_force`` mode a sensor reading older than ``wrench_timeout`` s (or none
-yet) turns the force axes into position axes holding the present pose, with a throttled
-warning, so a lost sensor never makes the arm push blindly.
+Safety: in ``endpoint_force`` mode a sensor reading (or a joint-torque estimate: a state
+with valid efforts) older than ``wrench_timeout`` s (or none yet) turns the force axes into
+position axes holding the present pose, with a throttled warning, so a lost sensor never
+makes the arm push blindly.
 """
 
 import dataclasses
@@ -47,7 +53,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from robolab_ros.control.endpoint_control import (DYNAMICS, INTERFACES, LAW_SECTIONS, MODES,
                                                   NULL_SPACE_TASKS, EndpointControlParams)
-from robolab_ros.control.endpoint_loop import EndpointLoop
+from robolab_ros.control.endpoint_loop import (WRENCH_SOURCES, EndpointLoop,
+                                               check_wrench_source)
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.inverses import DLSParams
 from robolab_ros.manipulator.model import RobotModel
@@ -143,8 +150,12 @@ PARAMETERS = {
     'dls_epsilon': Param(0.05, 'DLS: damping starts below this smallest singular value',
                          positive, live=True),
     'dls_lambda_max': Param(0.01, 'DLS: damping at the singularity (4.13)', positive, live=True),
-    'wrench_timeout': Param(0.2, 'force mode: F/T readings older than this (s of sim time) '
-                            'are stale', positive, live=True),
+    'wrench_timeout': Param(0.2, 'force mode: F/T readings (or joint-torque estimates) older '
+                            'than this (s of sim time) are stale', positive, live=True),
+    'wrench_source': Param('sensor', "where the measured wrench F_m comes from: 'sensor' (the "
+                           "wrist F/T sensor) or 'joint_torques' (F = J^-T (tau - C qd - G) "
+                           "(4.9) from the /joint_states effort; not with the effort or "
+                           "position interface)", one_of(*WRENCH_SOURCES)),
 }
 
 
@@ -155,6 +166,11 @@ def check_parameters(p):
         if len(getattr(p, name)) != n:
             raise ParameterError(f'parameter {name!r} has {len(getattr(p, name))} values; '
                                  f'expected {n} (one per joint)')
+    try:
+        check_wrench_source(p.wrench_source, p.command_interface)
+    except InputError as exc:
+        raise ParameterError(f'parameter {"wrench_source"!r} = {p.wrench_source!r} is '
+                             f'invalid: {exc}') from None
 
 
 def control_params(p, base=None):
@@ -193,7 +209,10 @@ class EndpointControllerNode(Node):
         self.model = RobotModel.from_urdf(resolve_urdf(p.robot_description), p.tip_frame,
                                           joint_names=self.joints, tool_offset=p.tool_offset)
         params = control_params(p)
-        self.loop = EndpointLoop(self.model, params, p.wrench_timeout)
+        self.loop = EndpointLoop(self.model, params, p.wrench_timeout, p.wrench_source)
+        self.from_torques = p.wrench_source == 'joint_torques'
+        self._effort_names = None      # the /joint_states names the effort order is for
+        self._effort_order = None
         self.commanding = p.mode != 'joint'
         self.reader = JointStateReader(self.joints, self.get_logger())
         self.last_stamp = None        # joint mode: the latest state measured
@@ -234,15 +253,19 @@ class EndpointControllerNode(Node):
             self.create_subscription(WrenchStamped, WRENCH_REFERENCE,
                                      self._on_wrench_ref, 10)
             # the wrist reading is taken with each joint state, not handled on arrival: no
-            # executor wake-up and no Python per 500 Hz sensor message
-            self.ft_latest = LatestMessage(self, WrenchStamped, FORCE_TORQUE)
-            self.ft_latest.open()
+            # executor wake-up and no Python per 500 Hz sensor message; with the joint-torque
+            # estimate there is no sensor to follow (and the plant skips publishing it)
+            self.ft_latest = None
+            if not self.from_torques:
+                self.ft_latest = LatestMessage(self, WrenchStamped, FORCE_TORQUE)
+                self.ft_latest.open()
             self.ft_taken = None
         law = params.law
         self.get_logger().info(
             f'mode {p.mode}, {p.command_interface} interface'
             + (f', law {law} ({LAW_SECTIONS[law]})' if law else ', measuring only (joint mode)')
-            + f', null space {p.null_space_task}, dynamics {p.dynamics}')
+            + f', null space {p.null_space_task}, dynamics {p.dynamics}'
+            + (f', wrench from {p.wrench_source}' if p.mode == 'endpoint_force' else ''))
 
     def _apply(self, new, changes):
         """Live tuning (ros/params.py): the start checks, a new EndpointControlParams by
@@ -267,6 +290,7 @@ class EndpointControllerNode(Node):
         extra = {}
         if self.p.mode == 'endpoint_force':
             extra['force reading'] = 'stale' if self.loop.sensor_stale else 'fresh'
+            extra['wrench source'] = self.p.wrench_source
         level = WARN if self.loop.sensor_stale else OK
         return (level, f'{self.p.mode}, {self.p.command_interface} interface, '
                 f'{self.loop.status()}', extra)
@@ -299,6 +323,24 @@ class EndpointControllerNode(Node):
             self.get_logger().error(f'rejected {WRENCH_REFERENCE}: {exc}')
             return
         self.get_logger().info(f'wrench reference {np.round(F, 3).tolist()} (base frame)')
+
+    def _effort(self, msg):
+        """The state's efforts (N m) in ``joints`` order, or None (with a throttled warning
+        naming the field) when they are missing, short or not finite."""
+        names = tuple(msg.name)
+        if names != self._effort_names:
+            self._effort_order = [names.index(j) for j in self.joints]  # the reader checked
+            self._effort_names = names
+        tau = np.asarray(msg.effort, dtype=float)
+        if tau.shape == (len(names),):
+            tau = tau[self._effort_order]
+            if np.isfinite(tau.sum()):
+                return tau
+        self.diag.add('joint states without valid effort')
+        self.get_logger().warn(f'{JOINT_STATES} effort {np.asarray(msg.effort).tolist()}: '
+                               f'expected {len(names)} finite torques (N m) for the '
+                               f'joint-torque wrench estimate', throttle_duration_sec=1.0)
+        return None
 
     def _on_ft(self, msg):
         try:
@@ -344,18 +386,23 @@ class EndpointControllerNode(Node):
                 self.pose_pub.publish(self.pose_msg)
                 self.ticks += 1
             return
-        ft = self.ft_latest.take()
-        if ft is not None and ft is not self.ft_taken:
-            self.ft_taken = ft
-            self._on_ft(ft)
+        effort = None
+        if self.ft_latest is not None:
+            ft = self.ft_latest.take()
+            if ft is not None and ft is not self.ft_taken:
+                self.ft_taken = ft
+                self._on_ft(ft)
+        elif self.p.mode == 'endpoint_force' or self.wrench_pub.get_subscription_count():
+            effort = self._effort(msg)            # F_m from the joint torques (4.9)
         last = self.loop.last_t
-        tick = self.loop.update(t, q, qd)
+        tick = self.loop.update(t, q, qd, effort)
         if tick is None:
             return
         if tick.sensor_lost or self.loop.sensor_stale:
-            self.get_logger().warn(f'no force/torque reading on {FORCE_TORQUE} for '
-                                   f'{self.p.wrench_timeout} s: holding the present pose',
-                                   throttle_duration_sec=1.0)
+            what = (f'valid effort on {JOINT_STATES}' if self.from_torques else
+                    f'force/torque reading on {FORCE_TORQUE}')
+            self.get_logger().warn(f'no {what} for {self.p.wrench_timeout} s: holding the '
+                                   f'present pose', throttle_duration_sec=1.0)
         out = tick.command
         if out is not None:
             self.gaps.update(t - last)
