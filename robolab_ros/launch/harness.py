@@ -154,10 +154,13 @@ class Monitor:
 
 class Launched:
     """``robolab launch ARGS`` in a process group of its own; its output is collected line by
-    line (and written to ``log_path`` when given)."""
+    line (and written to ``log_path`` when given). ``prefix`` runs it under another command
+    (``['ip', 'netns', 'exec', 'hostA']``: on another simulated host); ``command`` replaces
+    ``robolab launch`` (any program whose output is read the same way)."""
 
-    def __init__(self, args, env, log_path=None):
-        self.proc = subprocess.Popen([sys.executable, '-m', 'robolab_ros.cli', 'launch', *args],
+    def __init__(self, args, env, log_path=None, prefix=(), command=None):
+        command = command or [sys.executable, '-m', 'robolab_ros.cli', 'launch']
+        self.proc = subprocess.Popen([*prefix, *command, *args],
                                      env=env, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True, bufsize=1,
                                      start_new_session=True)

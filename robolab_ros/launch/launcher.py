@@ -37,6 +37,13 @@ DRIVER_READY_TIMEOUT_S = 20.0   # --plant none: wall s to wait for the driver an
 RECORDER_NODE_PREFIX = 'robolab_bag_recorder_'   # robolab_ros/bag/recorder.py: + its pid
 
 
+def _node_list(text):
+    names = [n.strip() for n in text.split(',') if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected NODE[,NODE...]')
+    return names
+
+
 def build_parser(prog):
     p = argparse.ArgumentParser(prog=prog, description='Start the graph as separate processes.')
     p.add_argument('--config', help='parameters file (default: config/GRAPH.yaml)')
@@ -46,6 +53,12 @@ def build_parser(prog):
                    help="'mock' puts an ideal integrator of the commands (no physics) where "
                         "the plant stands; 'none' leaves the plant out so a real driver can "
                         "serve its topics")
+    split = p.add_mutually_exclusive_group()
+    split.add_argument('--only', metavar='NODE,...', type=_node_list,
+                       help='start only these nodes of the graph (the rest runs on another '
+                            'host, on the same ROS domain: README "Running on several machines")')
+    split.add_argument('--without', metavar='NODE,...', type=_node_list,
+                       help='start every node of the graph but these')
     p.add_argument('--record', metavar='BAG', help='record the graph\'s topics to this bag')
     p.add_argument('--duration', type=float, metavar='S',
                    help='end the run after S seconds of graph time')
@@ -85,7 +98,9 @@ class Launcher:
         config = load_config(cfg_path)
         sets = [parse_set(s) for s in a.set]
         self.params = resolve_parameters(self.graph, config, sets)
-        self.nodes = self.graph.selected(a.plant)
+        # the graph on every host: what --plant leaves; this launch: --only / --without of it
+        self.graph_nodes = self.graph.selected(a.plant)
+        self.nodes = self._split(self.graph_nodes, a.only, a.without)
         if a.plant == 'mock':                     # every plant of the graph needs its mock
             for node in (n for n in self.nodes if n.plant):
                 node_module(node.name, mock=True)
@@ -107,13 +122,26 @@ class Launcher:
                                      self.use_sim_time,
                                      without_clock=[n.name for n in self.nodes if not n.clock]))
 
+    def _split(self, nodes, only, without):
+        """The nodes this launch starts: ``--only`` / ``--without`` applied to ``nodes``."""
+        names = [n.name for n in nodes]
+        for name in (only or []) + (without or []):
+            if name not in names:
+                raise LaunchError(f'--only/--without {name!r}: not a node of graph '
+                                  f'{self.graph.name!r} (with --plant {self.args.plant}); '
+                                  f'its nodes are {", ".join(names)}')
+        if only:
+            return [n for n in nodes if n.name in only]
+        return [n for n in nodes if n.name not in (without or [])]
+
     def _set_ready_subscribers(self):
-        """The plant's ``ready_subscribers``: the graph's state subscribers that this launch
-        starts, and the recorder (unless the config or ``--set`` gives the list)."""
+        """The plant's ``ready_subscribers``: the graph's state subscribers (on every host:
+        a plant started with ``--only`` waits for the nodes started elsewhere), and the
+        recorder (unless the config or ``--set`` gives the list)."""
         self.ready_names = []
         if self.graph.ready is None:
             return
-        selected = {n.name for n in self.nodes}
+        selected = {n.name for n in self.graph_nodes}
         names = [n for n in self.graph.ready(self.params) if n in selected]
         if self.args.record:
             names.append(RECORDER_NODE_PREFIX + '*')
