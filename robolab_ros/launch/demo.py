@@ -125,12 +125,22 @@ class VehicleScenario:
 
 
 VEHICLE_SCENARIOS = (
+    # the laws beside each other: measured 2.6-13 mm RMS, 5-22 mm max (README "vehicle");
+    # 0.05 m leaves room for a loaded machine
     VehicleScenario('double lane change, path', 'double_lane_change', {},
-                    ('vehicle_lateral_controller.law=path',)),
+                    ('vehicle_lateral_controller.law=path',), tolerance=0.05),
     VehicleScenario('double lane change, stanley', 'double_lane_change', {},
-                    ('vehicle_lateral_controller.law=stanley',)),
+                    ('vehicle_lateral_controller.law=stanley',), tolerance=0.05),
+    VehicleScenario('double lane change, lqr', 'double_lane_change', {},
+                    ('vehicle_lateral_controller.law=lqr',), tolerance=0.05),
+    VehicleScenario('double lane change, mpc', 'double_lane_change', {},
+                    ('vehicle_lateral_controller.law=mpc',), tolerance=0.05),
     VehicleScenario('circle R 2 m, path', 'circle', {'radius': 2.0},
-                    ('vehicle_lateral_controller.law=path',)),
+                    ('vehicle_lateral_controller.law=path',), tolerance=0.05),
+    VehicleScenario('circle R 2 m, lqr', 'circle', {'radius': 2.0},
+                    ('vehicle_lateral_controller.law=lqr',), tolerance=0.05),
+    VehicleScenario('circle R 2 m, mpc', 'circle', {'radius': 2.0},
+                    ('vehicle_lateral_controller.law=mpc',), tolerance=0.05),
     VehicleScenario('lane hidden 3-6.5 m, auto', 'double_lane_change', {},
                     ('vehicle_lateral_controller.law=auto', 'vehicle_plant.lane_blocked_from=3.0',
                      'vehicle_plant.lane_blocked_until=6.5')),
