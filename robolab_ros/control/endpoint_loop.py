@@ -57,10 +57,12 @@ def check_wrench_source(source, interface):
       its output, not on the contact (with K_F = 1, F_k = 2 F_r - F_(k-1), an undamped
       oscillation);
     - position: the effort is the position servo's torque, which at rest measures the contact
-      (0.01 N RMS against the wrist sensor in the table scenario) but in motion is the
-      stiff servo accelerating the arm toward the integrated command; (3.16) closed on it at
-      the shipped K_F = 0.002 m/(N s) diverged to hundreds of N within 0.1 s in simulation
-      (0.0005 held), so it is refused rather than left to the gain;
+      (0.01 N RMS against the wrist sensor in the table scenario) but in motion is the servo
+      accelerating the arm toward the integrated command. On the plant's default rigid servo
+      (PyBullet's constraint motor) (3.16) closed on it at the shipped K_F = 0.002 m/(N s)
+      diverged to hundreds of N within 0.1 s (0.0005 held); on the plant's finite servo
+      (``motor_loop: finite``, a PD of 60 rad/s) it held 10 N to 0.01 N, in process. A
+      controller cannot tell the two apart, so it is refused rather than left to the plant;
     - velocity: the velocity motor's torque; the table scenario holds 10 N on it.
     """
     if source not in WRENCH_SOURCES:
