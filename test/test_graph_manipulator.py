@@ -322,3 +322,34 @@ def test_live_kp_change_mid_motion_is_bumpless_with_an_integrator(graph, ki):
     else:
         assert around > 1e-3, 'without an integrator the command steps by dkp e'
     assert reached, f'{err():.4f} rad from the goal\n' + launched.output()[-3000:]
+
+
+def test_a_goal_at_the_joint_limits_is_reached_with_the_command_never_beyond(graph):
+    """Position interface: a goal 1 nrad inside the URDF limits of joints 2, 4 and 6. At rest
+    the integral of the PID (2.28) would push some of those joints' commands past their
+    limits by the servo's tiny droop; the law clamps the command to the limit (anti-windup
+    'clamp': the integrator holds), so every command is within the limits, some sit exactly
+    on them, and the goal is reached."""
+    from robolab_ros.manipulator.model import RobotModel
+    from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
+    model = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME, joint_names=IIWA_JOINTS)
+    lo, hi = model.lower, model.upper
+    goal = np.array(START)
+    near = {1: hi[1] - 1e-9, 3: lo[3] + 1e-9, 5: hi[5] - 1e-9}
+    for j, v in near.items():
+        goal[j] = v
+    cmd = '/forward_position_controller/commands'
+    launched, probe = graph()
+    probe.record(Float64MultiArray, cmd)
+    final = _reach(probe, goal.tolist(), timeout=60)
+    time.sleep(1.0)                          # a second at rest on the limits
+    u = np.array([m.data for m in probe.messages(cmd)])
+    assert len(u) > 1000, launched.output()[-3000:]
+    below, above = u - lo, hi - u
+    on_limit = int(np.sum(below[:, [1, 3, 5]] == 0) + np.sum(above[:, [1, 3, 5]] == 0))
+    print(f'{len(u)} commands; smallest margin to a limit {min(below.min(), above.min()):.3g} '
+          f'rad; {on_limit} joint commands exactly on a limit; final error {final:.2e} rad')
+    assert below.min() >= 0.0 and above.min() >= 0.0, 'a command beyond the URDF limits'
+    assert on_limit > 0, 'the clamp never acted: the test did not reach the limits'
+    assert final < 0.01, '\n'.join(line for line in launched.output().splitlines()
+                                    if 'skipped' not in line)[-4000:]

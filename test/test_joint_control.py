@@ -242,3 +242,119 @@ def test_bad_parameters_and_inputs_are_named():
         ReferenceModel([-1.0])
     with pytest.raises(DimensionError, match='M has shape'):
         pd_loop_spectral_radius(np.ones((2, 3)), [1, 1], [1, 1], DT)
+
+
+# --------------------------------------------------------------------------- PID, limits
+
+SERVO_T, DROOP = 0.1, 0.5       # first-order servo q' = (q_c - q)/T - w: droop w T = 0.05 rad
+LIMIT, GOAL = 1.0, 0.9
+
+
+def _servo_loop(anti_windup, dt=DT, duration=3.0):
+    """The position-interface PID (no reference model) on a first-order servo with a droop,
+    q' = (u - q)/T - w, discretised exactly (zero-order hold); the goal is 0.1 rad below the
+    upper limit of the command, so the command sits at the limit during the rise."""
+    p = params('position', n=1, kp=[1.0], ki=[5.0], kd=[0.0], reference_omega_n=[0.0],
+               integrate_below=np.inf, anti_windup=anti_windup)
+    c = JointTrackingController(p, limits=([-LIMIT], [LIMIT]))
+    a = np.exp(-dt / SERVO_T)
+    q = np.zeros(1)
+    zero = np.zeros(1)
+    qs, us = [], []
+    for _ in range(int(round(duration / dt))):
+        u = c.update(np.array([GOAL]), zero, zero, q, zero, dt)
+        qs.append(q[0])
+        us.append(u[0])
+        q = a * q + (1 - a) * (u - DROOP * SERVO_T)          # exact ZOH step of the servo
+    return np.arange(len(qs)) * dt, np.array(qs), np.array(us)
+
+
+def _servo_reference(anti_windup, t):
+    """The same loop in continuous time by scipy's solve_ivp: state (q, I),
+    I' = Ki e, held where the command is beyond the limit and e pushes it further ('clamp'),
+    or driven back by k_aw (sat(u) - u) ('back_calculation', k_aw = Ki/Kp = 1/tau_I)."""
+    from scipy.integrate import solve_ivp
+    kp, ki = 1.0, 5.0
+
+    def f(_, x):
+        q, i = x
+        e = GOAL - q
+        u = GOAL + kp * e + i
+        us = min(max(u, -LIMIT), LIMIT)
+        di = ki * e
+        if anti_windup == 'clamp' and u != us and di * (u - us) > 0:
+            di = 0.0
+        elif anti_windup == 'back_calculation':
+            di += (ki / kp) * (us - u)
+        return [(us - q) / SERVO_T - DROOP, di]
+    sol = solve_ivp(f, (0.0, t[-1]), [0.0, 0.0], t_eval=t, max_step=1e-3, rtol=1e-8,
+                    atol=1e-10)
+    return sol.y[0]
+
+
+def test_a_joint_saturated_at_its_limit_recovers_without_the_windup_overshoot():
+    over = {}
+    for aw in ('none', 'clamp', 'back_calculation'):
+        t, q, u = _servo_loop(aw)
+        q_ref = _servo_reference(aw, t)
+        assert np.all(u <= LIMIT)                                # the clamp holds
+        assert np.sum(u == LIMIT) * DT > 0.15                    # saturated for a while
+        # the 500 Hz loop follows the continuous one within O(dt) of the servo's speed
+        assert np.max(np.abs(q - q_ref)) < 0.01, aw
+        over[aw] = (q.max() - GOAL, q_ref.max() - GOAL)
+        assert abs(q[-1] - GOAL) < 2e-3, aw                     # all settle on the goal
+    print({k: f'{v[0] * 1e3:.1f} mrad (continuous {v[1] * 1e3:.1f})' for k, v in over.items()})
+    none, clamp, back = over['none'][0], over['clamp'][0], over['back_calculation'][0]
+    assert none > 0.04                      # wound up: the command stays at the limit
+    assert clamp < 0.25 * none and back < 0.5 * none
+    # the reference loop agrees on the ordering and the sizes
+    assert over['none'][1] == pytest.approx(none, abs=3e-3)
+    assert over['clamp'][1] == pytest.approx(clamp, abs=3e-3)
+
+
+def test_the_derivative_term_filters_the_measured_velocity_error():
+    """Velocity interface, P = I = 0: the D term is Kd e_dot / (tau_f s + 1) of the measured
+    velocity error; a step of the measured velocity from 0 to v gives -Kd v (1 - e^{-t/tau_f})
+    (closed form); tau_f = 0 gives -Kd v at once."""
+    kd, tau, v, dt = 0.4, 0.01, 0.5, 1e-4
+    c = JointTrackingController(params('velocity', n=1, kp=[0.0], ki=[0.0], kd=[kd],
+                                       reference_omega_n=[0.0], tau_f=tau))
+    z = np.zeros(1)
+    c.update(z, z, z, z, z, dt)
+    t = np.arange(1, 1001) * dt
+    u = np.array([c.update(z, z, z, z, np.array([v]), dt)[0] for _ in t])
+    ref = -kd * v * (1 - np.exp(-t / tau))
+    assert np.max(np.abs(u - ref)) < 2 * kd * v * dt / tau
+    raw = JointTrackingController(params('velocity', n=1, kp=[0.0], ki=[0.0], kd=[kd],
+                                         reference_omega_n=[0.0]))
+    raw.update(z, z, z, z, z, dt)
+    assert raw.update(z, z, z, z, np.array([v]), dt)[0] == pytest.approx(-kd * v)
+
+
+def test_commands_beyond_the_urdf_limits_are_clamped_to_them(iiwa):
+    rng = np.random.default_rng(5)
+    for interface, lo, hi in (('position', iiwa.lower, iiwa.upper),
+                              ('velocity', -iiwa.velocity_limit, iiwa.velocity_limit)):
+        c = JointTrackingController(params(interface, kp=[50.0] * 7, ki=[20.0] * 7,
+                                           kd=[1.0] * 7, tau_f=0.005), iiwa)
+        np.testing.assert_array_equal(c.lower, lo)
+        np.testing.assert_array_equal(c.upper, hi)
+        beyond = 0
+        for _ in range(300):
+            q_d = rng.uniform(1.2 * iiwa.lower, 1.2 * iiwa.upper)
+            q = rng.uniform(iiwa.lower, iiwa.upper)
+            u = c.update(q_d, rng.normal(0, 5, 7), np.zeros(7), q, rng.normal(0, 5, 7), DT)
+            assert np.all(u >= lo) and np.all(u <= hi)
+            beyond += np.sum((u == lo) | (u == hi))
+        assert beyond > 100                 # the unlimited law would have gone beyond
+    # explicit limits, and a joint without a URDF velocity limit (0) is not limited
+    fake = type('M', (), dict(lower=-np.ones(2), upper=np.ones(2),
+                              velocity_limit=np.array([2.0, 0.0])))()
+    v = JointTrackingController(params('velocity', n=2, kp=[100.0] * 2,
+                                       reference_omega_n=[0.0] * 2), fake)
+    np.testing.assert_allclose(v.update(np.ones(2), np.zeros(2), np.zeros(2), -np.ones(2),
+                                        np.zeros(2), DT), [2.0, 200.0 + 2.0 * 1.0 * DT])
+    with pytest.raises(InputError, match='lower'):
+        JointTrackingController(params('position', n=1), limits=([1.0], [0.0]))
+    with pytest.raises(InputError, match='anti_windup'):
+        params('position', anti_windup='conditional')

@@ -53,6 +53,91 @@ def test_derivative_filter_matches_first_order_lag():
     assert np.max(np.abs(u - ref)) < 2 * kd * a * dt / tau
 
 
+def test_derivative_term_of_an_error_step_is_the_filtered_impulse():
+    """D of a unit error step through Kd s / (tau_f s + 1): Kd / tau_f e^{-t / tau_f} (closed
+    form); its area is Kd, the whole step, whatever the discretisation."""
+    kd, tau, dt = 0.8, 0.02, 2e-5
+    pid = PID(0.0, kd=kd, tau_f=tau, derivative_on_measurement=False)
+    pid.update(0.0, 0.0, dt)                          # at rest before the step
+    t = np.arange(0.0, 10 * tau, dt)
+    d = np.array([pid.update(1.0, 0.0, dt) for _ in t])
+    ref = kd / tau * np.exp(-t / tau)
+    # backward Euler: d_k = Kd/(tau+dt) (tau/(tau+dt))^k, within O(dt/tau) of the closed form
+    assert np.max(np.abs(d - ref)) < 2.0 * (kd / tau) * dt / tau
+    assert np.max(np.abs(d - ref)) > 0.0
+    assert d.sum() * dt == pytest.approx(kd * (1 - (tau / (tau + dt)) ** t.size), rel=1e-9)
+    # without the filter the step is one tick of Kd / dt (the unfiltered derivative)
+    raw = PID(0.0, kd=kd, derivative_on_measurement=False)
+    raw.update(0.0, 0.0, dt)
+    assert raw.update(1.0, 0.0, dt) == pytest.approx(kd / dt)
+    assert raw.update(1.0, 0.0, dt) == 0.0
+
+
+def test_a_measured_rate_is_filtered_by_the_first_order_lag():
+    """update_error(rate=...): D = Kd rate / (tau_f s + 1); a rate step from 0 to a gives
+    Kd a (1 - e^{-t/tau_f}); tau_f = 0 passes the rate (D = Kd rate, no differencing)."""
+    kd, tau, a, dt = 1.5, 0.01, 2.0, 1e-5
+    pid = PID(0.0, kd=kd, tau_f=tau)
+    pid.update_error(0.0, dt, rate=0.0)
+    t = np.arange(1, 3001) * dt
+    d = np.array([pid.update_error(0.3, dt, rate=a) for _ in t])
+    ref = kd * a * (1 - np.exp(-t / tau))
+    assert np.max(np.abs(d - ref)) < 2.0 * kd * a * dt / tau
+    plain = PID(0.0, kd=kd)
+    assert plain.update_error(0.3, dt, rate=a) == pytest.approx(kd * a)    # first tick too
+    # the trusted fast path is the same law
+    x, y = PID(np.ones(3), 2.0, kd, tau_f=tau), PID(np.ones(3), 2.0, kd, tau_f=tau)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        e, r, ff = rng.standard_normal((3, 3))
+        mask = rng.uniform(size=3) > 0.3
+        np.testing.assert_array_equal(x.step(e, r, 0.002, ff, mask),
+                                      y.update_error(e, 0.002, rate=r, feedforward=ff,
+                                                     integrate=mask))
+
+
+def test_feedforward_is_inside_the_limits_and_the_mask_holds_the_integrator():
+    pid = PID(2.0, 10.0, u_min=-1.0, u_max=1.0)
+    # u = sat(ff + Kp e + I): the feed-forward uses up the range
+    assert pid.update_error(0.1, 0.01, feedforward=0.5) == pytest.approx(0.5 + 0.2 + 0.01)
+    assert pid.update_error(0.1, 0.01, feedforward=0.9) == 1.0
+    i_sat = pid.integral
+    for _ in range(100):                      # saturated by the feed-forward: clamp holds I
+        assert pid.update_error(0.1, 0.01, feedforward=0.9) == 1.0
+    assert pid.integral == i_sat
+    wound = PID(2.0, 10.0, u_min=-1.0, u_max=1.0, anti_windup='none')
+    for _ in range(100):
+        wound.update_error(0.1, 0.01, feedforward=0.9)
+    assert wound.integral == pytest.approx(100 * 10.0 * 0.1 * 0.01)
+    m = PID(np.zeros(2), np.ones(2))
+    for _ in range(10):
+        m.update_error(np.ones(2), 0.1, integrate=np.array([True, False]))
+    np.testing.assert_allclose(m.integral, [1.0, 0.0])
+    with pytest.raises(DimensionError, match='integrate'):
+        m.update_error(np.ones(2), 0.1, integrate=np.ones(2))
+
+
+def test_filter_and_anti_windup_change_between_ticks_without_a_jump():
+    kd, tau, dt = 0.5, 0.02, 0.002
+    a, b = PID(0.0, 0.0, kd, tau_f=tau), PID(0.0, 0.0, kd, tau_f=tau)
+    rates = [math.sin(0.3 * k) for k in range(30)]
+    d = rates[0]                               # the filter by hand: starts at the rate
+    for r in rates:
+        a.update_error(0.1, dt, rate=r)
+        b.update_error(0.1, dt, rate=r)
+        d = (tau * d + dt * r) / (tau + dt) if r is not rates[0] else d
+    assert a.u_last == pytest.approx(kd * d, rel=1e-12)
+    b.set_filter(0.2)                          # the state d stays, only the lag changes
+    assert a.update_error(0.1, dt, rate=0.0) == pytest.approx(kd * tau / (tau + dt) * d)
+    assert b.update_error(0.1, dt, rate=0.0) == pytest.approx(kd * 0.2 / (0.2 + dt) * d)
+    b.anti_windup = 'none'
+    assert b.anti_windup == 'none'
+    with pytest.raises(InputError, match='anti_windup'):
+        b.anti_windup = 'conditional'
+    with pytest.raises(InputError, match='tau_f'):
+        b.set_filter(-1.0)
+
+
 def test_transfer_function_and_ideal_form():
     s = np.array([0.3 + 2j, 1.0, -0.5 + 0.1j])
     kp, ki, kd, tf = 3.0, 1.5, 0.4, 0.02

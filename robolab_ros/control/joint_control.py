@@ -5,11 +5,19 @@ The desired state (q_d, qd_d, qdd_d) comes from the executed trajectory
 into the motor command. With e = q_d - q and e_dot = qd_d - qd:
 
 - position interface (§3.3.1, position-controlled motor, I = K (q_c - q_m) (3.3)): the
-  command is the reference position plus a per-joint PID correction,
-  q_c = r + Kp e + Ki int(e) dt + Kd e_dot with e = r - q, so the motor's own stiffness does
-  the work and the integral removes any droop gravity leaves;
+  command is the reference position plus a per-joint PID correction (2.28),
+  q_c = sat(r + Kp e + Ki int(e) dt + Kd e_dot) with e = r - q, so the motor's own stiffness
+  does the work and the integral removes any droop gravity leaves;
 - velocity interface: joint_trajectory_controller's law on the reference,
-  qd_c = r_dot + Kp e + Ki int(e) dt + Kd e_dot (velocity feed-forward plus PID).
+  qd_c = sat(r_dot + Kp e + Ki int(e) dt + Kd e_dot) (velocity feed-forward plus PID (2.28)).
+
+  The PID is :class:`robolab_ros.control.pid.PID`, one object for all joints: the D term is
+  Kd e_dot / (tau_f s + 1), the measured velocity error filtered with the time constant
+  ``tau_f`` (0: unfiltered), and ``sat`` limits the command to the URDF's limits, the
+  position command to [lower, upper] and the velocity command to +-velocity, with
+  anti-windup (``anti_windup``: 'clamp' stops the integrator while the command is at a limit
+  and the error pushes further, 'back_calculation' bleeds it off, 'none' lets it wind up),
+  so a joint held at a limit recovers without the overshoot of a wound-up integral.
 
   The integral is conditional: a joint's error is integrated only while its reference is
   (nearly) at rest, |r_dot| < ``integrate_below``. While the reference moves, the measured
@@ -57,6 +65,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robolab_ros.control.pid import ANTI_WINDUP, PID
 from robolab_ros.errors import DimensionError, InputError, check_finite
 
 INTERFACES = ('position', 'velocity', 'effort')
@@ -89,6 +98,10 @@ class JointControlParams:
     integrate_below : float
         The PID integrates a joint's error only while its reference speed is below this,
         rad/s (inf: always).
+    tau_f : float or ndarray (n,)
+        Time constant of the PID's derivative filter, s (>= 0; 0: no filter).
+    anti_windup : str
+        'clamp', 'back_calculation' or 'none' (:class:`robolab_ros.control.pid.PID`).
     """
 
     interface: str
@@ -103,6 +116,8 @@ class JointControlParams:
     reference_omega_n: np.ndarray = None
     reference_zeta: float = 1.0
     integrate_below: float = 0.01
+    tau_f: np.ndarray = 0.0
+    anti_windup: str = 'clamp'
 
     def __post_init__(self):
         if self.interface not in INTERFACES:
@@ -114,8 +129,12 @@ class JointControlParams:
             raise InputError(f'reference_zeta must be > 0; got {self.reference_zeta}')
         if not self.integrate_below > 0:
             raise InputError(f'integrate_below must be > 0 rad/s; got {self.integrate_below}')
+        if self.anti_windup not in ANTI_WINDUP:
+            raise InputError(f'anti_windup {self.anti_windup!r}; expected one of {ANTI_WINDUP}')
+        if np.ndim(self.tau_f) == 0 and self.tau_f is not None:
+            object.__setattr__(self, 'tau_f', np.full(n, float(self.tau_f)))
         for name in ('kp', 'ki', 'kd', 'effort_kp', 'effort_kd', 'pd_kp', 'pd_kd',
-                     'reference_omega_n'):
+                     'reference_omega_n', 'tau_f'):
             raw = getattr(self, name)
             value = np.zeros(n) if raw is None else check_finite(name, raw).reshape(-1)
             if value.shape != (n,):
@@ -203,51 +222,87 @@ class JointTrackingController:
     params : JointControlParams
     model : object with ``gravity(q)``, ``mass_matrix(q)``, ``nonlinear_effects(q, qd)``
         The robot model (e.g. :class:`robolab_ros.manipulator.model.RobotModel`); required
-        for the effort interface.
+        for the effort interface. Its ``lower``/``upper`` (rad) and ``velocity_limit``
+        (rad/s), the URDF's ``<limit>``, bound the position and velocity commands.
+    limits : (lower, upper) of arrays (n,), optional
+        Command limits in the command's units instead of the model's (+-inf: none).
+
+    Notes
+    -----
+    A URDF joint without a velocity limit has ``velocity_limit`` 0 in pinocchio; such a
+    joint's velocity command is not limited (a limit of 0 would freeze it).
     """
 
-    def __init__(self, params, model=None):
+    def __init__(self, params, model=None, limits=None):
         if params.interface == 'effort' and model is None:
             raise InputError('model: the effort interface needs the robot model (G(q), M(q), '
                              'C(q, qd) qd)')
         self.params = params
         self.model = model
         self.n = params.n
-        # the I term of the PID (conditional integration, output units): I += Ki e dt, e
-        # zeroed where the reference moves; P and D (on the measured velocity error, no
-        # differencing) are added in update
         self.reference = ReferenceModel(params.reference_omega_n, params.reference_zeta)
+        self.lower, self.upper = self._limits(params.interface, model, limits)
+        # the PID (2.28) of the position/velocity interfaces, all joints in one object: P on
+        # e = r - q, D on the measured e_dot = r_dot - qd filtered by 1/(tau_f s + 1), the
+        # reference r or r_dot as feed-forward inside the limits
+        self.pid = PID(params.kp, params.ki, params.kd, tau_f=params.tau_f,
+                       u_min=self.lower, u_max=self.upper, anti_windup=params.anti_windup)
         self._rnea = getattr(model, 'rnea', None)          # one call per effort tick
         self._zeros = np.zeros(self.n)
         self._shape = (self.n,)
         self._flags(params)
         self.reset()
 
+    def _limits(self, interface, model, limits):
+        n = self.n
+        if limits is not None:
+            lo, hi = (np.asarray(v, dtype=float).reshape(-1) for v in limits)
+            if np.isnan(lo).any() or np.isnan(hi).any():
+                raise InputError(f'command limits must be numbers (+-inf for none); got '
+                                 f'{lo.tolist()}, {hi.tolist()}')
+        elif model is not None and interface == 'position':
+            lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
+        elif model is not None and interface == 'velocity':
+            v = np.asarray(model.velocity_limit, float)
+            v = np.where(v > 0, v, np.inf)
+            lo, hi = -v, v
+        else:
+            lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+        if lo.shape != (n,) or hi.shape != (n,):
+            raise DimensionError(f'command limits have {lo.size} and {hi.size} values; '
+                                 f'expected {n} (one per joint)')
+        if np.any(lo > hi):
+            raise InputError(f'command limits: lower {lo.tolist()} above upper {hi.tolist()}')
+        return lo.copy(), hi.copy()
+
     def _flags(self, params):
-        # terms that are zero for every joint are skipped (adding 0 changes nothing)
-        self._integrate = bool(np.any(params.ki != 0))
         self._conditional = bool(np.isfinite(params.integrate_below))
-        self._use_kd = bool(np.any(params.kd != 0))
+
+    @property
+    def integral(self):
+        """The I term of the PID (2.28), in command units (n,)."""
+        return self.pid.integral
 
     def reset(self):
-        """Clear the integrator and the reference model."""
-        self.integral = np.zeros(self.n)
-        self._last_errors = None          # (e, r_dot - qd) of the last PID tick
+        """Clear the integrator, the derivative filter and the reference model."""
+        self.pid.reset()
         self.reference.reset()
 
     def set_params(self, params):
         """New gains between ticks, bumpless where the law allows it; the state is kept.
 
         The interface and the effort law stay (a new controller is a restart). PID
-        (position/velocity interfaces): the integral absorbs the change of the P and D
-        terms at the last tick's errors, I += (Kp_old - Kp_new) e + (Kd_old - Kd_new) e_dot,
-        so Kp e + I + Kd e_dot is continuous (control_toolbox's PID rescales its integral on a
-        gain change for the same reason); the integral is stored in output units, so a change
-        of Ki moves nothing. Where the new Ki is 0 there is no integrator to absorb the change
-        (an offset that never decays would be worse) and the command steps by the gain
-        change times the error, as it does for the effort laws (PD, no integrator). The
-        reference model keeps its state (r, r_dot): a new omega_n or zeta changes its
-        acceleration from the next tick on, not its position.
+        (position/velocity interfaces, :meth:`PID.set_gains`): the integral absorbs the
+        change of the P and D terms at the last tick's error and filtered rate,
+        I += (Kp_old - Kp_new) e + (Kd_old - Kd_new) d, so Kp e + I + Kd d is continuous
+        (control_toolbox's PID rescales its integral on a gain change for the same reason);
+        the integral is stored in output units, so a change of Ki moves nothing. Where the
+        new Ki is 0 there is no integrator to absorb the change (an offset that never decays
+        would be worse) and the command steps by the gain change times the error, as it does
+        for the effort laws (PD, no integrator). A new tau_f keeps the filter's state (no
+        jump of D), a new anti-windup mode acts from the next tick. The reference model
+        keeps its state (r, r_dot): a new omega_n or zeta changes its acceleration from the
+        next tick on, not its position.
 
         Parameters
         ----------
@@ -262,10 +317,9 @@ class JointTrackingController:
         if params.n != self.n:
             raise DimensionError(f'params have {params.n} joints; expected {self.n}')
         self.reference.set_gains(params.reference_omega_n, params.reference_zeta)
-        if self._last_errors is not None:
-            e, e_dot = self._last_errors
-            delta = (old.kp - params.kp) * e + (old.kd - params.kd) * e_dot
-            self.integral = self.integral + np.where(params.ki != 0, delta, 0.0)
+        self.pid.set_gains(params.kp, params.ki, params.kd, bumpless=True)
+        self.pid.set_filter(params.tau_f)
+        self.pid.anti_windup = params.anti_windup
         self.params = params
         self._flags(params)
 
@@ -300,17 +354,11 @@ class JointTrackingController:
             ref = self.reference
             ref._advance(q_d, qd_d, qdd_d, dt)
             r, r_dot = ref.r, ref.r_dot
-            e = r - q
-            if self._integrate:
-                e_i = np.where(np.abs(r_dot) < p.integrate_below, e, 0.0) \
-                    if self._conditional else e
-                self.integral = self.integral + p.ki * e_i * dt
-            correction = p.kp * e + self.integral
-            e_dot = r_dot - qd            # kept for a bumpless gain change (set_params)
-            self._last_errors = (e, e_dot)
-            if self._use_kd:
-                correction = correction + p.kd * e_dot
-            return (r if p.interface == 'position' else r_dot) + correction
+            # conditional integration: only while the reference is (nearly) at rest
+            at_rest = np.abs(r_dot) < p.integrate_below if self._conditional else None
+            # (2.28) with feed-forward, limited to the URDF's limits, anti-windup
+            return self.pid.step(r - q, r_dot - qd, dt,
+                                 r if p.interface == 'position' else r_dot, at_rest)
         e = q_d - q
         e_dot = qd_d - qd
         m = self.model

@@ -16,6 +16,12 @@ Discretisation, per tick of length dt (s), error e = setpoint - measurement:
 - D: the filtered rate d_k of the derivative signal (-measurement, or e for
   :meth:`PID.update_error`) by backward Euler of s / (tau_f s + 1):
   d_k = (tau_f d_{k-1} + (v_k - v_{k-1})) / (tau_f + dt), D = Kd d_k; d = 0 on the first tick.
+  Where the rate of the error is measured (``rate=``, e.g. qd_d - qd from a joint's encoder
+  velocity) it is filtered instead of differencing e, by backward Euler of 1 / (tau_f s + 1):
+  d_k = (tau_f d_{k-1} + dt rate_k) / (tau_f + dt), starting at d = rate;
+- the output u = u_ff + P + I + D with an optional feed-forward u_ff, limited to
+  [u_min, u_max]; anti-windup acts on the limited total, so a feed-forward that uses up the
+  range stops the integrator as well.
 
 Example
 -------
@@ -91,8 +97,6 @@ class PID:
 
     def __init__(self, kp, ki=0.0, kd=0.0, *, tau_f=0.0, u_min=-math.inf, u_max=math.inf,
                  anti_windup='clamp', k_aw=None, derivative_on_measurement=True):
-        if anti_windup not in ANTI_WINDUP:
-            raise InputError(f'anti_windup = {anti_windup!r}; expected one of {ANTI_WINDUP}')
         self.anti_windup = anti_windup
         self.derivative_on_measurement = bool(derivative_on_measurement)
         self._kp = _param('kp', kp)
@@ -117,7 +121,45 @@ class PID:
             raise DimensionError(f'gains and limits must be scalars or share one shape (n,); '
                                  f'got {shapes}') from None
         self._update_k_aw()
+        self._flags()
         self.reset()
+
+    @property
+    def anti_windup(self):
+        """'clamp', 'back_calculation' or 'none'; may be changed between ticks."""
+        return self._anti_windup
+
+    @anti_windup.setter
+    def anti_windup(self, mode):
+        if mode not in ANTI_WINDUP:
+            raise InputError(f'anti_windup = {mode!r}; expected one of {ANTI_WINDUP}')
+        self._anti_windup = mode
+
+    def set_filter(self, tau_f):
+        """New derivative-filter time constant tau_f (s, >= 0, scalar or (n,)) between ticks.
+
+        The filter state d is kept, so the D term Kd d does not jump; only its dynamics from
+        the next tick on change.
+        """
+        tau_f = _param('tau_f', tau_f)
+        if np.any(tau_f < 0):
+            raise InputError(f'tau_f must be >= 0 s; got {tau_f.tolist()}')
+        try:
+            np.broadcast_shapes(self._shape, tau_f.shape)
+        except ValueError:
+            raise DimensionError(f'tau_f has shape {tau_f.shape}; expected a scalar or '
+                                 f'{self._shape}') from None
+        self.tau_f = tau_f
+        self._dt_cached = None
+        self._flags()
+
+    def _flags(self):
+        # terms that are zero for every element are skipped on the tick (adding 0 is a no-op)
+        self._i_on = self._ki != 0
+        self._has_i = bool(np.any(self._i_on))
+        self._ki_dt_for = None                  # dt of the cached Ki dt
+        self._has_d = bool(np.any(self._kd != 0))
+        self._filtered = bool(np.any(self.tau_f != 0))
 
     def _params(self):
         out = [self._kp, self._ki, self._kd, self.tau_f, self.u_min, self.u_max]
@@ -195,6 +237,7 @@ class PID:
             self._i = self._i + np.where(new['ki'] != 0, delta, 0.0)
         self._kp, self._ki, self._kd = new['kp'], new['ki'], new['kd']
         self._update_k_aw()
+        self._flags()
 
     # -- state --------------------------------------------------------------------------------
 
@@ -238,11 +281,56 @@ class PID:
             return self._step(e, -ym, 'measurement', dt)
         return self._step(e, e, 'error', dt)
 
-    def update_error(self, error, dt):
-        """One tick from the error e directly (2.28); the derivative acts on e."""
+    def update_error(self, error, dt, rate=None, feedforward=None, integrate=None):
+        """One tick from the error e directly (2.28); the derivative acts on e, or on ``rate``.
+
+        Parameters
+        ----------
+        error : float or array (n,)
+            e = setpoint - measurement.
+        dt : float
+            Tick length, s (> 0, finite).
+        rate : float or array (n,), optional
+            The measured rate of the error, de/dt (e.g. qd_d - qd); the D term is then
+            Kd rate / (tau_f s + 1) instead of Kd s e / (tau_f s + 1) by differencing.
+        feedforward : float or array (n,), optional
+            u_ff added before the limits: u = sat(u_ff + P + I + D).
+        integrate : bool array (n,), optional
+            Where False the integrator holds this tick (conditional integration).
+
+        Returns
+        -------
+        float or ndarray (n,)
+            The command u, limited to [u_min, u_max].
+        """
         dt = _dt(dt)
         e = np.array(self._input('error', error))     # a copy: it is kept as history
-        return self._step(e, e, 'error', dt)
+        if rate is None:
+            if feedforward is None and integrate is None:
+                return self._step(e, e, 'error', dt)
+            v, mode = e, 'error'
+        else:
+            v, mode = np.array(self._input('rate', rate)), 'rate'
+        ff = None if feedforward is None else self._input('feedforward', feedforward)
+        mask = None
+        if integrate is not None:
+            mask = np.asarray(integrate)
+            if mask.dtype != bool or (mask.ndim and mask.shape != self._state_shape):
+                raise DimensionError(f'integrate must be booleans of shape '
+                                     f'{self._state_shape}; got {mask.dtype} {mask.shape}')
+        return self._step(e, v, mode, dt, ff, mask)
+
+    def step(self, error, rate, dt, feedforward=None, integrate=None):
+        """:meth:`update_error` with ``rate`` for a caller that has checked its inputs: the
+        per-tick fast path of a real-time loop (no checks, no copies).
+
+        ``error``, ``rate`` and ``feedforward`` are finite float arrays of one shape (n,)
+        (the shape of the gains where they are arrays) that the caller does not modify
+        afterwards; ``dt`` a float > 0 s; ``integrate`` None or a bool array (n,).
+        """
+        if self._state_shape is None:
+            self._input('error', error)                  # fixes the state's shape once
+        return self._step(error, rate, 'rate', dt, feedforward, integrate)
 
     def _input(self, name, value):
         arr = np.asarray(value, dtype=float)
@@ -272,37 +360,54 @@ class PID:
                                  'previous ticks')
         return arr
 
-    def _step(self, e, v, mode, dt):
-        kp, ki, kd = self._kp, self._ki, self._kd
+    def _step(self, e, v, mode, dt, ff=None, mask=None):
         shape = self._state_shape
         if e.shape != shape:
             e = np.broadcast_to(e, shape)
         if v.shape != shape:
             v = np.broadcast_to(v, shape)
-        if self._v_last is None or self._d_mode != mode:
+        if dt != self._dt_cached:                # backward-Euler filter coefficients
+            self._dt_cached = dt
+            self._f_a = self.tau_f / (self.tau_f + dt)
+            self._f_b = 1.0 / (self.tau_f + dt)
+            self._f_r = dt * self._f_b          # 1 - f_a, the weight of a measured rate
+        if mode == 'rate':
+            # D of a measured rate (2.28): d = rate / (tau_f s + 1), backward Euler
+            if not self._filtered or self._v_last is None or self._d_mode != mode:
+                d = v
+            else:
+                d = self._f_a * self._d + self._f_r * v
+        elif self._v_last is None or self._d_mode != mode:
             d = np.zeros(shape)
         else:
-            if dt != self._dt_cached:            # backward-Euler filter coefficients
-                self._dt_cached = dt
-                self._f_a = self.tau_f / (self.tau_f + dt)
-                self._f_b = 1.0 / (self.tau_f + dt)
+            # D of the differenced signal (2.28): Kd s / (tau_f s + 1), backward Euler
             d = self._f_a * self._d + self._f_b * (v - self._v_last)
-        ki_e = ki * e
-        i_cand = self._i + ki_e * dt
-        pd = kp * e + kd * d
+        pd = self._kp * e
+        if self._has_d:
+            pd = pd + self._kd * d
+        if ff is not None:
+            pd = pd + ff                             # u_ff + P + D
+        if self._has_i:
+            if self._ki_dt_for != dt:
+                self._ki_dt, self._ki_dt_for = self._ki * dt, dt
+            ki_e_dt = self._ki_dt * e if mask is None else self._ki_dt * e * mask
+            i_cand = self._i + ki_e_dt               # the I of (2.28), backward rectangle
+        else:
+            ki_e_dt = None
+            i_cand = self._i
         v_unsat = pd + i_cand
         u = np.minimum(np.maximum(v_unsat, self.u_min), self.u_max)
         i_new = i_cand
-        if self.anti_windup != 'none':
+        if ki_e_dt is not None and self._anti_windup != 'none':
             excess = v_unsat - u                     # > 0 above u_max, < 0 below u_min
-            if excess.any():
-                if self.anti_windup == 'clamp':
+            if np.count_nonzero(excess):             # (ndarray.any costs 4x more)
+                if self._anti_windup == 'clamp':
                     # hold the integrator where the error pushes further into saturation
-                    hold = ki_e * excess > 0
+                    hold = ki_e_dt * excess > 0
                     i_new = np.where(hold, self._i, i_cand)
                     u = np.minimum(np.maximum(pd + i_new, self.u_min), self.u_max)
-                else:                                # back-calculation
-                    i_new = i_cand - np.minimum(self.k_aw * dt, 1.0) * excess
+                else:                                # back-calculation, where Ki != 0
+                    i_new = i_cand - np.minimum(self.k_aw * dt, 1.0) * excess * self._i_on
         self._i = i_new
         self._d = d
         self._v_last = v

@@ -8,9 +8,11 @@ publishes one command on the forward-command topic of its ``command_interface``.
 - Trajectory execution (validation, interpolation, start time, path and goal tolerances,
   ``goal_time``): :mod:`robolab_ros.trajectories.execution`; it holds the first measured
   position until a trajectory arrives.
-- The feedback law of the interface (PID on the position or velocity interface through a
-  reference model; PD + gravity compensation (3.6), its inertia-weighted form, or computed
-  torque on the effort interface): :mod:`robolab_ros.control.joint_control`.
+- The feedback law of the interface (PID (2.28) with derivative filter ``tau_f`` and
+  ``anti_windup``, the command limited to the URDF's position or velocity limits, on the
+  position or velocity interface through a reference model; PD + gravity compensation
+  (3.6), its inertia-weighted form, or computed torque on the effort interface):
+  :mod:`robolab_ros.control.joint_control`.
 
 With ``accept_goal_joints`` the node also takes ``/goal_joints`` (sensor_msgs/JointState,
 a subset of the joints allowed) and moves there by a one-point trajectory timed by the
@@ -33,6 +35,7 @@ from trajectory_msgs.msg import JointTrajectory
 from robolab_ros.control.joint_control import (EFFORT_LAWS, INTERFACES, JointControlParams,
                                                JointTrackingController,
                                                predicted_step_metrics)
+from robolab_ros.control.pid import ANTI_WINDUP
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.ros.params import (Param, ParameterError, declare_all, finite_list,
@@ -82,6 +85,12 @@ PARAMETERS = {
     'integrate_below': Param(0.01, 'position/velocity interfaces: integrate a joint\'s error '
                              'only while its reference speed is below this, rad/s', positive,
                              live=True),
+    'tau_f': Param([0.0] * 7, 'position/velocity interfaces: time constant of the PID\'s '
+                   'derivative filter per joint, s (0 = no filter)', finite_list(), live=True),
+    'anti_windup': Param('clamp', 'position/velocity interfaces: anti-windup of the PID at '
+                         "the URDF's position/velocity limits: 'clamp' (conditional "
+                         "integration), 'back_calculation' or 'none'",
+                         one_of(*ANTI_WINDUP), live=True),
     'effort_law': Param('computed_torque', 'effort interface law', one_of(*EFFORT_LAWS)),
     'effort_kp': Param([100.0] * 7, "effort 'computed_torque'/'inertia_pd' stiffness per "
                        'joint, 1/s^2 (times M(q))', finite_list(), live=True),
@@ -120,7 +129,7 @@ PARAMETERS = {
 }
 
 _PER_JOINT = ('kp', 'ki', 'kd', 'velocity_kp', 'velocity_ki', 'velocity_kd',
-              'reference_omega_n', 'effort_kp', 'effort_kd', 'pd_kp', 'pd_kd',
+              'reference_omega_n', 'tau_f', 'effort_kp', 'effort_kd', 'pd_kp', 'pd_kd',
               'path_tolerance', 'goal_tolerance', 'max_velocity', 'max_acceleration')
 
 
@@ -151,7 +160,7 @@ def control_params(p):
         p.command_interface, p.velocity_kp if velocity else p.kp,
         p.velocity_ki if velocity else p.ki, p.velocity_kd if velocity else p.kd,
         p.effort_law, p.effort_kp, p.effort_kd, p.pd_kp, p.pd_kd, p.reference_omega_n,
-        p.reference_zeta, p.integrate_below)
+        p.reference_zeta, p.integrate_below, p.tau_f, p.anti_windup)
 
 
 def tolerances(p):
