@@ -64,6 +64,11 @@ joint_controller:
     velocity_kp: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
     velocity_ki: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     reference_omega_n: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
+    # PID (2.28) of the position/velocity interfaces: derivative filter Kd/(tau_f s + 1), s
+    # (0 = none); the command is limited to the URDF's position/velocity limits, with
+    # anti-windup clamp | back_calculation | none
+    tau_f: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    anti_windup: clamp
     # effort interface: computed_torque | inertia_pd | pd_gravity (3.6)
     effort_law: computed_torque
     effort_kp: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]   # 1/s^2 (omega_n^2)
