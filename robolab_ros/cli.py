@@ -8,6 +8,7 @@
     robolab topic|node|param …       the ros2cli verbs (``robolab topic echo /joint_states``)
     robolab doctor                   check the set-up and say what to fix
     robolab view [GRAPH] [TOPIC …]   a live Foxglove WebSocket bridge (port 8765)
+    robolab tune zn --sim|--bag BAG --joint NAME   Ziegler-Nichols gains from a joint step
     robolab check-driver GRAPH       check what serves the plant's topics against the contract
 
 Argument errors, unknown graphs, nodes or parameters exit with code 2 and one line naming
@@ -29,6 +30,7 @@ USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info|topic|node|
 USAGE += ('\n  plots: robolab report BAG [-o DIR], '
           'robolab plot step|bode|nyquist|pzmap|profile|yaw-rate ...')
 USAGE += '\n  live view: robolab view [GRAPH] [TOPIC ...] [--port 8765]'
+USAGE += '\n  tuning: robolab tune zn --sim|--bag BAG --joint NAME [--params-out FILE]'
 USAGE += '\n  drivers: robolab check-driver GRAPH [--allow-motion] [--json]'
 
 
@@ -84,6 +86,10 @@ def check_driver(argv):
     return importlib.import_module('robolab_ros.ros.check_driver').main(argv)
 
 
+def tune(argv):
+    return importlib.import_module('robolab_ros.control.tune').main(argv)
+
+
 def _introspection(name):
     def command(argv):
         return getattr(importlib.import_module('robolab_ros.ros.introspection.cli'),
@@ -93,7 +99,7 @@ def _introspection(name):
 
 COMMANDS = {'launch': launch, 'run': run, 'bag': bag}
 COMMANDS.update({name: _introspection(name) for name in ('topic', 'node', 'param', 'doctor')})
-COMMANDS.update(report=report, plot=plot, view=view)
+COMMANDS.update(report=report, plot=plot, view=view, tune=tune)
 COMMANDS['check-driver'] = check_driver
 
 

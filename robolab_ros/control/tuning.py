@@ -56,6 +56,9 @@ class ZNResult:
         The tangent point (s from t[0], output units) and its slope (output units / s).
     y0, y_ss : float
         Initial and final output.
+    residual : float
+        RMS of the response minus the model's, y - y_FOPDT (:func:`fopdt_step`), output units:
+        how far the S-curve is from K e^{-Ls}/(Ts + 1).
     """
 
     K: float
@@ -67,6 +70,15 @@ class ZNResult:
     slope: float = math.nan
     y0: float = math.nan
     y_ss: float = math.nan
+    residual: float = math.nan
+
+
+def fopdt_step(t, K, L, T, u_step=1.0, y0=0.0):
+    """Step response of K e^{-Ls}/(Ts + 1) to a step of ``u_step`` at t = 0 (2.4.2):
+    y = y0 + K u_step (1 - e^{-(t - L)/T}) for t > L, y0 before (t in s, array)."""
+    t = np.asarray(t, dtype=float)
+    tt = np.maximum(t - L, 0.0)
+    return y0 + K * u_step * (1.0 - np.exp(-tt / T))
 
 
 def zn_gains(K, L, T):
@@ -164,5 +176,8 @@ def ziegler_nichols_reaction_curve(t, y, u_step=1.0, monotone_tol=0.01, settle_t
                          f'initial level at L = {L:.3g} s (<= one sample, {dt_typ:.3g} s); no '
                          'apparent dead time, so the Ziegler-Nichols table does not apply')
     K = delta / u_step
+    model = fopdt_step(t - t[0], K, L, T, u_step, y0)
+    residual = float(np.sqrt(np.mean((y - model) ** 2)))
     return ZNResult(K=K, L=L, T=T, gains=zn_gains(K, L, T), t_inflection=t_i - float(t[0]),
-                    y_inflection=y0 + z_i * delta, slope=s_max * delta, y0=y0, y_ss=y_ss)
+                    y_inflection=y0 + z_i * delta, slope=s_max * delta, y0=y0, y_ss=y_ss,
+                    residual=residual)
