@@ -6,7 +6,8 @@ joints as an ideal servo (position interface: q follows the command as a first-o
 ``TAU_S``; velocity interface: q integrates the commanded velocity), ``/joint_states`` at
 500 Hz and ``/clock`` at 100 Hz of its own sim time (one tick per state, paced to the wall
 clock; a late tick slows sim time down, as the PyBullet plant does), NaN/inf and
-wrong-length commands dropped, a hold after ``--timeout`` s without a valid command.
+wrong-length commands dropped, a hold after ``--timeout`` s without a valid command. With
+``--clock wall`` it runs as a real robot's driver does: no /clock, stamps from the wall clock.
 
 Faults (each breaks one rule):
 
@@ -44,7 +45,7 @@ TAU_S = 0.05             # position servo time constant
 
 
 class FaultyDriver(Node):
-    def __init__(self, fault, interface, timeout):
+    def __init__(self, fault, interface, timeout, clock='sim'):
         super().__init__('faulty_driver')
         self.fault, self.interface, self.timeout = fault, interface, timeout
         self.n = len(IIWA_JOINTS)
@@ -61,7 +62,8 @@ class FaultyDriver(Node):
                        else ReliabilityPolicy.RELIABLE)
         self.js_pub = self.create_publisher(JointState, JOINT_STATES,
                                             QoSProfile(depth=10, reliability=reliability))
-        self.clock_pub = self.create_publisher(Clock, CLOCK, CLOCK_QOS)
+        self.wall = clock == 'wall'
+        self.clock_pub = None if self.wall else self.create_publisher(Clock, CLOCK, CLOCK_QOS)
         self.create_subscription(Float64MultiArray, COMMAND_TOPICS[interface], self.on_command,
                                  10)
         self.names = list(IIWA_JOINTS)[::-1] if fault == 'wrong_order' else list(IIWA_JOINTS)
@@ -108,7 +110,7 @@ class FaultyDriver(Node):
         self.tick_count += 1
         t = self.now()
         msg = JointState()
-        stamp = time.time() if self.fault == 'wall_stamps' else t
+        stamp = time.time() if self.fault == 'wall_stamps' or self.wall else t
         msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp), int((stamp % 1.0) * 1e9)
         order = slice(None, None, -1) if self.fault == 'wrong_order' else slice(None)
         msg.name = self.names
@@ -117,7 +119,7 @@ class FaultyDriver(Node):
         msg.effort = [0.0] * self.n
         self.js_pub.publish(msg)
         k = int(t / CLOCK_PERIOD_S + 1e-9)
-        if k > self.clock_ticks:     # 100 Hz of sim time whatever the state rate
+        if k > self.clock_ticks and self.clock_pub:  # 100 Hz of sim time, any state rate
             self.clock_ticks = k
             c = Clock()
             c.clock.sec, c.clock.nanosec = divmod(k * CLOCK_NS, 1_000_000_000)
@@ -129,8 +131,9 @@ def main(argv=None):
     p.add_argument('--fault', choices=FAULTS, default='none')
     p.add_argument('--interface', choices=('position', 'velocity'), default='position')
     p.add_argument('--timeout', type=float, default=0.5)
+    p.add_argument('--clock', choices=('sim', 'wall'), default='sim')
     a, rest = p.parse_known_args(sys.argv[1:] if argv is None else argv)
-    return run_node(lambda: FaultyDriver(a.fault, a.interface, a.timeout), rest)
+    return run_node(lambda: FaultyDriver(a.fault, a.interface, a.timeout, a.clock), rest)
 
 
 if __name__ == '__main__':

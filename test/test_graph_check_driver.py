@@ -10,10 +10,12 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
 from robolab_ros.launch.harness import graph_env, start_process, stop_process
+from robolab_ros.ros import check_driver as cd
 from support import reserve_domain_id
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -85,6 +87,20 @@ def test_the_plants_keep_the_contract_with_motion(graph):
         assert 'brak' in out or 'stopping' in out
 
 
+def test_the_arm_plant_on_the_velocity_interface_holds_and_stops():
+    code, report, results, out = check_driver(
+        'manipulator', ['python', '-m', PLANTS['manipulator'], '--ros-args', '-p',
+                        'command_interface:=velocity'],
+        '--duration', '2', '--allow-motion', '--interface', 'velocity')
+    assert code == 0 and report['passed'], lines(results)
+    assert results['commands.present']['figure'].startswith('/forward_velocity_controller')
+    for name in ACTIVE + ['active.wrong_length', 'active.velocity']:
+        assert results[name]['status'] == 'PASS', lines(results)
+    # the last velocity stays for the 0.5 s timeout, then the plant holds
+    rest = float(results['active.timeout']['figure'].split('at rest ')[1].split(' s')[0])
+    assert 0.3 < rest < 0.6, results['active.timeout']
+
+
 def test_passive_check_commands_nothing():
     code, report, results, out = check_driver(
         'manipulator', ['python', '-m', PLANTS['manipulator']], '--duration', '3')
@@ -103,6 +119,16 @@ def test_the_faulty_driver_without_a_fault_passes(interface):
     assert results['wrench.present']['status'] == 'SKIP'      # optional: no F/T sensor
     for name in ACTIVE + ['active.wrong_length', 'joint_states.velocity', 'active.velocity']:
         assert results[name]['status'] == 'PASS', lines(results)
+
+
+def test_a_driver_on_wall_time_without_clock_passes():
+    """A real robot's driver: no /clock, stamps from the wall clock."""
+    code, report, results, out = check_driver(
+        'manipulator', ['python', FAULTY, '--clock', 'wall'], '--duration', '2')
+    assert code == 0 and report['passed'], lines(results)
+    assert results['clock.present']['status'] == 'SKIP'
+    assert 'wall time' in results['joint_states.clock']['reason']
+    assert abs(results['joint_states.clock']['value']) < 0.1      # s, stamp - arrival
 
 
 FAULTS = [
@@ -131,3 +157,25 @@ def test_a_faulty_driver_fails_exactly_its_check(fault, driver_opts, check_opts,
         assert results[expected]['value'] > 1e9        # s between the stamps and /clock
     if fault == 'no_hold':
         assert 'never came to rest' in results[expected]['figure']
+
+
+def test_nothing_on_the_domain_fails_presence_and_exits_1():
+    d = reserve_domain_id()
+    t0 = time.monotonic()
+    run = subprocess.run([sys.executable, '-m', 'robolab_ros.cli', 'check-driver', 'vehicle',
+                          '--domain-id', str(d), '--wait', '1', '--duration', '0.5'],
+                         env=graph_env(d), capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1, run.stdout + run.stderr
+    assert 'FAIL  odom.present' in run.stdout and 'FAIL  reference.present' in run.stdout
+    assert 'SKIP  clock.present' in run.stdout      # optional: a wall-clock driver has none
+    assert time.monotonic() - t0 < 60
+
+
+def test_bad_command_lines_exit_2(capsys):
+    assert cd.main(['boat']) == 2
+    assert "invalid choice: 'boat'" in capsys.readouterr().err
+    assert cd.main(['vehicle', '--interface', 'velocity']) == 2
+    assert '--interface is for the manipulator' in capsys.readouterr().err
+    assert cd.main(['manipulator', '--duration', '0']) == 2
+    assert cd.main(['manipulator', '--config', '/no/such.yaml']) == 2
+    assert 'does not exist' in capsys.readouterr().err

@@ -172,7 +172,8 @@ class Recorder:
 
 def joint_arrays(timed, order):
     """Arrays of JointState samples in ``order`` (by name): dict with t (stamps), a
-    (arrivals), q, v, e, or None when a message lacks one of the names or a full array."""
+    (arrivals), q, v, e (empty without messages), or None when a message lacks one of the
+    names or a full array."""
     rows = []
     for a, m in timed:
         idx = {n: i for i, n in enumerate(m.name)}
@@ -186,7 +187,8 @@ def joint_arrays(timed, order):
         rows.append((_stamp(m), a, np.asarray(m.position, float)[k],
                      np.asarray(m.velocity, float)[k], e))
     if not rows:
-        return None
+        empty = np.empty((0, len(order)))
+        return dict(t=np.empty(0), a=np.empty(0), q=empty, v=empty, e=empty)
     t, a, q, v, e = zip(*rows)
     return dict(t=np.array(t), a=np.array(a), q=np.array(q), v=np.array(v), e=np.array(e))
 
@@ -197,8 +199,8 @@ def odom_arrays(timed):
              yaw(m.pose.pose.orientation), m.twist.twist.linear.x, m.twist.twist.linear.y,
              m.twist.twist.angular.z) for a, m in timed]
     if not rows:
-        return None
-    cols = np.array(rows).T
+        rows = np.empty((0, 8))
+    cols = np.array(rows).reshape(-1, 8).T
     keys = ('t', 'a', 'x', 'y', 'yaw', 'vx', 'vy', 'wz')
     out = dict(zip(keys, cols))
     out['pose'] = np.column_stack([out['x'], out['y'], np.unwrap(out['yaw'])])
@@ -262,8 +264,6 @@ def joint_state_checks(key, timed, urdf_path, expected, ordered):
 def odom_checks(key, timed):
     out = [dc.check_odom_frames(key, [(m.header.frame_id, m.child_frame_id) for _, m in timed])]
     o = odom_arrays(timed)
-    if o is None:
-        return out + [dc.Result(f'{key}.twist', dc.SKIP, 'no messages', 'nothing to check')]
     out.append(dc.check_odom_twist(key, o['t'], o['x'], o['y'], o['yaw'], o['vx'], o['vy'],
                                    o['wz']))
     return out
@@ -425,9 +425,9 @@ class DriverCheck:
         mon.clear(topic)
         time.sleep(0.2)
         now = arrays()
-        if now is None:
+        if now is None or now['q'].shape[0] == 0:
             return [dc.Result('active.hold', dc.SKIP, 'not run',
-                              'joint states without the configured names')]
+                              'no joint states with the configured names')]
         q0 = now['q'][-10:].mean(axis=0)
         hold = np.zeros(n) if velocity else q0
         step = np.full(n, JOINT_STEP_RAD) if velocity else q0 + JOINT_STEP_RAD
@@ -448,8 +448,10 @@ class DriverCheck:
             self._settle(topic, w1 + AFTER_BAD_S)
             a = arrays()
             what = 'wrong-length command' if 'length' in name else 'NaN/inf command'
+            # motion from where the bad commands found the arm (a velocity-controlled arm
+            # may creep under gravity between phases: each phase is judged on its own)
             out.append(dc.check_still(name, a['a'], a['t'], a['q'], w0, w1 + AFTER_BAD_S,
-                                      q_ref=q0, period=period, what=what,
+                                      period=period, what=what,
                                       columns=self.expected))
         self.say('active: move, then stop commanding')
         self._stream(pub, lambda i: msg(hold), REARM_S)
@@ -463,6 +465,9 @@ class DriverCheck:
                                      0.0))
         self._stream(pub, moving, MOVE_S)
         t_last = self._latest_stamp(topic)
+        if t_last is None:
+            return out + [dc.Result('active.timeout', dc.FAIL, 'no joint states during the '
+                                    'motion', 'the driver keeps publishing')]
         self._wait_graph_time(topic, t_last + self.timeout + period + WATCH_S + 0.1,
                               cap=10.0 * (self.timeout + WATCH_S + 1.0))
         a = arrays()
@@ -493,7 +498,7 @@ class DriverCheck:
         mon.clear(topic)
         time.sleep(0.2)
         o = arrays()
-        if o is None:
+        if o['t'].size == 0:
             return [dc.Result('active.hold', dc.SKIP, 'not run', 'no odometry')]
         p0 = o['pose'][-1]
         out = []
@@ -520,6 +525,9 @@ class DriverCheck:
         mon.clear(topic)
         self._stream(pub, lambda i: msg(DRIVE_SPEED, 0.0), MOVE_S + 0.1)
         t_last = self._latest_stamp(topic)
+        if t_last is None:
+            return out + [dc.Result('active.timeout', dc.FAIL, 'no odometry during the drive',
+                                    'the driver keeps publishing')]
         self._wait_graph_time(topic, t_last + self.timeout + period + BRAKE_S + WATCH_S + 0.1,
                               cap=10.0 * (self.timeout + WATCH_S + 1.0))
         o = arrays()
