@@ -31,6 +31,7 @@ manipulator_planner:
     base_frame: lbr_iiwa_link_0
     path_step: 0.01          # m between IK checks along a line
     max_jump: 0.2            # rad between IK checks: more means the line leaves the workspace
+    pose_interpolation: cartesian   # cartesian (straight line, IK at every sample) | joint (IK at the goal, synchronised joint profile)
 
 # paths -> timed trajectories for both controllers
 trajectory_generator:
@@ -69,6 +70,9 @@ joint_controller:
     # anti-windup clamp | back_calculation | none
     tau_f: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     anti_windup: clamp
+    # joint states further apart than this (s) mean the inputs stopped (a cut link, a stalled
+    # driver) and the plant held: the trajectory resumes where it was, without a jump
+    max_input_gap: 0.25
     # effort interface: computed_torque | inertia_pd | pd_gravity (3.6)
     effort_law: computed_torque
     effort_kp: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]   # 1/s^2 (omega_n^2)
@@ -91,6 +95,7 @@ joint_controller:
 endpoint_controller:
   ros__parameters:
     thread_priority: 50
+    max_input_gap: 0.25                # s, as the joint controller's
     robot_description: iiwa
     base_frame: lbr_iiwa_link_0
     tip_frame: lbr_iiwa_link_7

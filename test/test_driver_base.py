@@ -97,3 +97,16 @@ def test_plant_mock_only_where_a_mock_exists():
     assert node_module('manipulator_plant') == 'sim_nodes.manipulator_plant'
     with pytest.raises(LaunchError, match='vehicle_plant has no mock'):
         node_module('vehicle_plant', mock=True)
+
+
+def test_input_gap_pauses_by_the_gap_less_one_period_and_steps_the_law_one_period():
+    from robolab_ros.ros.diagnostics import InputGaps
+    log = Log()
+    gaps = InputGaps(Diag(), log)
+    for _ in range(100):
+        gaps.update(0.002)
+        assert gaps.gap(0.002, 0.25) == (0.0, 0.002)
+    assert gaps.gap(0.2, 0.25) == (0.0, 0.2)            # late, but within max_input_gap
+    pause, dt = gaps.gap(2.016, 0.25)                    # a 2 s cut link
+    assert pause == pytest.approx(2.014) and dt == pytest.approx(0.002)
+    assert len(log.lines) == 1 and 'no joint states for 2.016 s' in log.lines[0]

@@ -225,3 +225,25 @@ def test_joint_torques_and_sensor_of_the_same_wrench_command_the_same(iiwa):
         if k:
             np.testing.assert_allclose(b.command.command, a.command.command, atol=1e-12)
             q = q + a.command.command * DT
+
+
+def test_pause_resumes_the_trajectory_where_it_was_and_the_law_steps_one_period(iiwa):
+    # a 2 s gap in the states (a cut link): the reference after pause() is the one the
+    # trajectory had one period after the gap began, and the velocity command is the one
+    # an unbroken loop gives for that state -- not a jump to the trajectory's end
+    T0 = iiwa.fk(READY)
+    T1 = T0.copy()
+    T1[2, 3] -= 0.05
+    traj = EndpointTrajectory([0.0, 1.0], np.array([T0, T1]))
+    loops = [EndpointLoop(iiwa, params(), wrench_timeout=0.2) for _ in range(2)]
+    for loop in loops:
+        loop.update(2.0, READY, ZERO)
+        loop.start_trajectory(traj, 0.0)
+        loop.update(2.0 + DT, READY, ZERO)
+    paused, plain = loops
+    paused.pause(2.0)
+    a = paused.update(2.0 + 2 * DT + 2.0, READY, ZERO, dt=DT)
+    b = plain.update(2.0 + 2 * DT, READY, ZERO)
+    np.testing.assert_allclose(a.reference.T, b.reference.T, atol=1e-12)
+    np.testing.assert_allclose(a.command.command, b.command.command, atol=1e-12)
+    assert np.linalg.norm(a.reference.T[:3, 3] - T0[:3, 3]) < 1e-3     # near the start

@@ -366,3 +366,29 @@ def test_bad_inputs_raise_errors_that_name_them():
     with pytest.raises(DimensionError, match='2 joints'):
         ex.set_trajectory(validate_trajectory(raw([(1.0, [1, 2], [], [])], ('a', 'b')),
                                               joints=('a', 'b'), now=0, hold=[0, 0]))
+
+
+def test_pause_resumes_the_trajectory_where_it_was():
+    # the inputs stopped for 2 s mid-motion (a cut link): after pause(2 s) the desired state
+    # is the one 2 s earlier on the trajectory's own clock, not its end; the pause shifts
+    # the clock only, so every later sample is the unpaused one 2 s later
+    traj = ok([(0.5, [0.5, 0.5, 0.5], [], []), (1.0, [1.0, 2.0, 3.0], [0, 0, 0], [])])
+    paused, plain = TrajectoryExecutor(3), TrajectoryExecutor(3)
+    for ex in (paused, plain):
+        ex.update(10.0, HOLD, np.zeros(3))
+        ex.set_trajectory(traj)
+        ex.update(10.2, HOLD, np.zeros(3))
+    paused.pause(2.0)
+    for t in (10.3, 10.7, 11.0, 11.5):
+        a = paused.update(t + 2.0, HOLD, np.zeros(3))
+        b = plain.update(t, HOLD, np.zeros(3))
+        np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+        np.testing.assert_allclose(a.qd, b.qd, atol=1e-12)
+    np.testing.assert_allclose(paused.update(12.3, HOLD, np.zeros(3)).q, [1.0, 2.0, 3.0])
+
+
+def test_pause_without_a_trajectory_changes_nothing():
+    ex = TrajectoryExecutor(3)
+    ex.update(0.0, HOLD, np.zeros(3))
+    ex.pause(5.0)
+    np.testing.assert_array_equal(ex.update(6.0, HOLD, np.zeros(3)).q, HOLD)

@@ -3,12 +3,9 @@
 # left_out: equations no function implements, and why (quote the numbers: '2.10', not 2.10).
 # equations: number -> formula, read from the notes by `tools/equations.py --notes NOTES`.
 floor:
-  cited: 217
-  tested: 210
+  cited: 218
+  tested: 213
 left_out:
-  '3.4': 'the motor current loop I = K(tau_c - tau_m): the plant applies the commanded torque
-    exactly (an ideal torque source); the motor-loop plant option of issue 14 item 2 would
-    implement it'
   '2.13': 'the Laplace transform of a signal, y(t) -> Y(s): the code never transforms signals; it works
     with transfer functions built from the state-space model, (2.15)-(2.19) in control/lti.py'
   '2.14': 'the derivative rule y''(t) -> sY(s): used on paper to derive (2.16) from (2.15); the code

@@ -191,6 +191,15 @@ class EndpointLoop:
         self.model.frame_id(frame)        # InputError naming the frame
         self._ft = (float(stamp), frame, f, m)
 
+    def pause(self, seconds):
+        """The states stopped for ``seconds`` while the plant held (a cut link, a stalled
+        driver): the trajectory's clock stops over the gap, so the motion resumes where it
+        was instead of jumping ahead by the gap (the node calls this before the state that
+        ends the gap, and passes that state's interval as one period: :meth:`update`'s
+        ``dt``)."""
+        if self.trajectory is not None and seconds > 0:
+            self.trajectory.pause(seconds)
+
     # -- the tick --------------------------------------------------------------------------
     @property
     def sensor_stale(self):
@@ -215,14 +224,15 @@ class EndpointLoop:
             return None
         return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
 
-    def update(self, t, q, qd, effort=None):
+    def update(self, t, q, qd, effort=None, dt=None):
         """One tick on the state stamped ``t`` s; None for a state not newer than the last.
         The law acts on the measured interval since the last state, not a nominal period.
 
         ``effort`` (n,), N m: the measured joint torques of this state; with
         ``wrench_source='joint_torques'`` they give F_m (4.9) (None: the last estimate
         stays, until it is stale). Ignored with the sensor. A malformed effort raises
-        InputError before anything changes."""
+        InputError before anything changes. ``dt``: the interval the law integrates over,
+        when not the one since the last state (after a gap, :meth:`pause`)."""
         if self.last_t is not None and t <= self.last_t:
             return None
         kinematics = None
@@ -235,7 +245,10 @@ class EndpointLoop:
             kinematics = (T, J, svd)        # the law's tick reuses them at the same q
         else:
             T = self.model.fk(q)
-        dt = None if self.last_t is None else t - self.last_t
+        if self.last_t is None:
+            dt = None
+        elif dt is None:
+            dt = t - self.last_t
         self.last_t, self.q = t, q
         if dt is None:
             self._hold = CartesianReference.hold(T)

@@ -42,8 +42,10 @@ makes the arm push blindly.
 
 import dataclasses
 import sys
+import time
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
@@ -58,6 +60,7 @@ from robolab_ros.control.endpoint_loop import (WRENCH_SOURCES, EndpointLoop,
 from robolab_ros.errors import InputError
 from robolab_ros.manipulator.inverses import DLSParams
 from robolab_ros.manipulator.model import RobotModel
+from robolab_ros.ros.cdr import Float64ArrayWriter
 from robolab_ros.ros.joint_states import JointStateReader
 from robolab_ros.ros.params import (Param, ParameterError, declare_all, finite_list,
                                       non_negative, one_of, positive, priority)
@@ -150,6 +153,10 @@ PARAMETERS = {
     'dls_epsilon': Param(0.05, 'DLS: damping starts below this smallest singular value',
                          positive, live=True),
     'dls_lambda_max': Param(0.01, 'DLS: damping at the singularity (4.13)', positive, live=True),
+    'max_input_gap': Param(0.25, 's of sim time between two joint states beyond which the '
+                           'inputs count as stopped (a cut link, a stalled driver; the plant '
+                           'holds after its command_timeout): the trajectory resumes where '
+                           'it was instead of jumping ahead', positive, live=True),
     'wrench_timeout': Param(0.2, 'force mode: F/T readings (or joint-torque estimates) older '
                             'than this (s of sim time) are stale', positive, live=True),
     'wrench_source': Param('sensor', "where the measured wrench F_m comes from: 'sensor' (the "
@@ -211,8 +218,6 @@ class EndpointControllerNode(Node):
         params = control_params(p)
         self.loop = EndpointLoop(self.model, params, p.wrench_timeout, p.wrench_source)
         self.from_torques = p.wrench_source == 'joint_torques'
-        self._effort_names = None      # the /joint_states names the effort order is for
-        self._effort_order = None
         self.commanding = p.mode != 'joint'
         self.reader = JointStateReader(self.joints, self.get_logger())
         self.last_stamp = None        # joint mode: the latest state measured
@@ -229,7 +234,9 @@ class EndpointControllerNode(Node):
         self.ref_msg.header.frame_id = p.base_frame
         self.wrench_msg = WrenchStamped()
         self.wrench_msg.header.frame_id = p.base_frame
-        self.command = Float64MultiArray()
+        self.command = Float64ArrayWriter(len(self.joints))
+        self._stamp = Time()           # the stamp of the state a tick acts on
+        self.last_wall = None          # monotonic wall time of the latest state acted on
         self.cmd_pub = None
         self.state_sub = None
         if self.commanding:
@@ -287,6 +294,9 @@ class EndpointControllerNode(Node):
             return OK, 'joint mode: measuring the endpoint pose', {}
         if self.loop.last_t is None:
             return WARN, 'no /joint_states yet', {}
+        age = time.monotonic() - self.last_wall
+        if age > self.p.max_input_gap:
+            return WARN, f'no /joint_states for {age:.1f} s (stale input)', {}
         extra = {}
         if self.p.mode == 'endpoint_force':
             extra['force reading'] = 'stale' if self.loop.sensor_stale else 'fresh'
@@ -324,21 +334,15 @@ class EndpointControllerNode(Node):
             return
         self.get_logger().info(f'wrench reference {np.round(F, 3).tolist()} (base frame)')
 
-    def _effort(self, msg):
-        """The state's efforts (N m) in ``joints`` order, or None (with a throttled warning
-        naming the field) when they are missing, short or not finite."""
-        names = tuple(msg.name)
-        if names != self._effort_names:
-            self._effort_order = [names.index(j) for j in self.joints]  # the reader checked
-            self._effort_names = names
-        tau = np.asarray(msg.effort, dtype=float)
-        if tau.shape == (len(names),):
-            tau = tau[self._effort_order]
-            if np.isfinite(tau.sum()):
-                return tau
+    def _effort(self, tau):
+        """The state's efforts (N m, ``joints`` order, from the reader), or None (with a
+        throttled warning naming the field) when they are missing, short or not finite."""
+        if tau is not None and np.isfinite(tau).all():
+            return tau
         self.diag.add('joint states without valid effort')
-        self.get_logger().warn(f'{JOINT_STATES} effort {np.asarray(msg.effort).tolist()}: '
-                               f'expected {len(names)} finite torques (N m) for the '
+        self.get_logger().warn(f'{JOINT_STATES} effort '
+                               f'{"missing or short" if tau is None else tau.tolist()}: '
+                               f'expected {len(self.joints)} finite torques (N m) for the '
                                f'joint-torque wrench estimate', throttle_duration_sec=1.0)
         return None
 
@@ -355,8 +359,9 @@ class EndpointControllerNode(Node):
         if follow and self.state_sub is None:
             # depth 1: a control tick always uses the newest state (a late tick skips the
             # states it missed instead of queueing delay)
+            # raw: the state is read from its CDR bytes (ros/cdr.py), no Python message
             self.state_sub = self.create_subscription(JointState, JOINT_STATES,
-                                                      self._on_state, 1)
+                                                      self._on_state, 1, raw=True)
         elif not follow and self.state_sub is not None:
             self.destroy_subscription(self.state_sub)
             self.state_sub = None
@@ -365,19 +370,20 @@ class EndpointControllerNode(Node):
     def _on_pose_matched(self, info):
         self._follow_states(info.current_count > 0)
 
-    def _on_state(self, msg):
+    def _on_state(self, raw):
         t0 = self.tick_timer.start()
         self.rate_in.count()
-        self._tick(msg)
+        self._tick(raw)
         self.tick_timer.stop(t0)
 
-    def _tick(self, msg):
-        state = self.reader.read(msg)
+    def _tick(self, raw):
+        state = self.reader.read_raw(raw, effort=True)
         if state is None:
             self.diag.add('dropped joint states (malformed)')
             return
-        t, q, qd = state
-        stamp = msg.header.stamp
+        t, q, qd, tau = state
+        stamp = self._stamp
+        stamp.sec, stamp.nanosec = conversions.sec_nsec(t)
         if not self.commanding:          # joint mode: measure and publish the pose, no more
             if self.last_stamp is None or t > self.last_stamp:
                 self.last_stamp = t
@@ -393,9 +399,14 @@ class EndpointControllerNode(Node):
                 self.ft_taken = ft
                 self._on_ft(ft)
         elif self.p.mode == 'endpoint_force' or self.wrench_pub.get_subscription_count():
-            effort = self._effort(msg)            # F_m from the joint torques (4.9)
+            effort = self._effort(tau)            # F_m from the joint torques (4.9)
         last = self.loop.last_t
-        tick = self.loop.update(t, q, qd, effort)
+        law_dt = None
+        if last is not None and t > last:
+            pause, law_dt = self.gaps.gap(t - last, self.p.max_input_gap)
+            self.loop.pause(pause)
+        self.last_wall = time.monotonic()
+        tick = self.loop.update(t, q, qd, effort, dt=law_dt)
         if tick is None:
             return
         if tick.sensor_lost or self.loop.sensor_stale:
@@ -407,8 +418,7 @@ class EndpointControllerNode(Node):
         if out is not None:
             self.gaps.update(t - last)
             if out.command is not None:
-                self.command.data = out.command.tolist()
-                self.cmd_pub.publish(self.command)
+                self.cmd_pub.publish(self.command.encode(out.command))
                 self.rate_out.count()
                 if out.limited:
                     self.get_logger().info(f'limited this tick: {", ".join(out.limited)} '

@@ -25,6 +25,7 @@ graph tests check the measured joint step response against.
 """
 
 import sys
+import time
 
 import numpy as np
 from rclpy.node import Node
@@ -65,6 +66,10 @@ PARAMETERS = {
     'tip_frame': Param(IIWA_TIP_FRAME, 'endpoint frame of the URDF'),
     'joints': Param(list(IIWA_JOINTS), 'joint names, in command order'),
     'command_interface': Param('position', 'command topic to publish on', one_of(*INTERFACES)),
+    'max_input_gap': Param(0.25, 's of sim time between two joint states beyond which the '
+                           'inputs count as stopped (a cut link, a stalled driver; the plant '
+                           'holds after its command_timeout): the trajectory resumes where '
+                           'it was instead of jumping ahead', positive, live=True),
     'mode': Param('joint', "which controller commands the plant: 'joint' (this one), "
                   "'endpoint_position' or 'endpoint_force' (the endpoint controller; this node "
                   'then stays idle)', one_of(*MODES)),
@@ -184,6 +189,7 @@ class JointController(Node):
                                            p.allow_trajectory_replacement)
         self.last_stamp = None
         self.last_q = None
+        self.last_wall = None          # monotonic wall time of the latest state
         self.reader = JointStateReader(self.joints, self.get_logger())
         self.gains = gains
         self.diag = NodeDiagnostics(self, report=self._report)
@@ -220,6 +226,9 @@ class JointController(Node):
             return OK, f'idle (mode {self.p.mode})', {}
         if self.last_stamp is None:
             return WARN, 'no /joint_states yet', {}
+        age = time.monotonic() - self.last_wall
+        if age > self.p.max_input_gap:
+            return WARN, f'no /joint_states for {age:.1f} s (stale input)', {}
         doing = ('executing a trajectory' if self.traj_exec.active else
                  'waiting for a trajectory to start' if self.traj_exec.waiting else 'holding')
         return OK, f'{self.p.command_interface} interface, {doing}', {}
@@ -304,7 +313,13 @@ class JointController(Node):
         dt = None if first else t - self.last_stamp
         if not first and dt <= 0:
             return  # a repeated or older state: nothing new to act on
+        law_dt = dt
+        if not first:
+            self.gaps.update(dt)
+            pause, law_dt = self.gaps.gap(dt, self.p.max_input_gap)
+            self.traj_exec.pause(pause)
         self.last_stamp, self.last_q = t, q
+        self.last_wall = time.monotonic()
         sample = self.traj_exec.update(t, q, qd)
         for event, message in sample.events:
             log = self.get_logger().info if event in ('accepted', 'succeeded') else \
@@ -313,11 +328,10 @@ class JointController(Node):
         if first:
             self._log_step_spec(q)
             return
-        self.gaps.update(dt)
         # the law acts on the measured interval between the states (a late or lost tick
-        # makes dt longer), never on the nominal period
+        # makes dt longer), never on the nominal period (after a gap: one period)
         self.pub.publish(self.command.encode(
-            self.law.update(sample.q, sample.qd, sample.qdd, q, qd, dt)))
+            self.law.update(sample.q, sample.qd, sample.qdd, q, qd, law_dt)))
         self.rate_out.count()
         self.tick_timer.stop(t0)
 

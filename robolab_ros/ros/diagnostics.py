@@ -194,6 +194,19 @@ class InputGaps:
         elif not self._median_known and (self.period is None or dt < self.period):
             self.period = dt
 
+    def gap(self, dt, max_gap):
+        """``(pause, dt_law)`` for an interval ``dt`` longer than ``max_gap`` s: the inputs
+        stopped (a cut link, a stalled driver) and the plant held, so the trajectory's clock
+        pauses by the gap less one period and the law steps one period (the motion resumes
+        where it was, without the jump a 2 s step would make); else ``(0, dt)``. Counted
+        and said once per gap."""
+        if dt <= max_gap or self.period is None:
+            return 0.0, dt
+        self.diag.add(f'{self.name} gaps (trajectory paused)')
+        self.logger.warn(f'no {self.name} for {dt:.3f} s (max_input_gap {max_gap:g} s): the '
+                         'plant held; the motion resumes where it was')
+        return dt - self.period, self.period
+
     def update(self, dt):
         self._estimate(dt)
         skipped = int(dt / self.period + 0.25) - 1

@@ -248,6 +248,11 @@ class TimedTrajectory:
     def finished(self, t):
         return float(t) - self.t_start >= self.trajectory.duration
 
+    def pause(self, seconds):
+        """Stop this trajectory's clock for ``seconds`` (the inputs stopped while the robot
+        held): it resumes where it was."""
+        self.t_start += float(seconds)
+
 
 def _prepend(traj, ref):
     times = np.concatenate([[0.0], traj.times])

@@ -507,6 +507,16 @@ class TrajectoryExecutor:
         self._active = None
         self._hold = np.array(q, dtype=float)
 
+    def pause(self, seconds):
+        """The inputs stopped for ``seconds`` (a cut link, a stalled driver) while the
+        robot held: the active trajectory's clock stops over that time, so the motion
+        resumes where it was instead of jumping ahead by the gap. A trajectory still waiting
+        for its start keeps its stamp."""
+        act = self._active
+        if act is not None and not act.done and seconds > 0:
+            act.start += seconds
+            act.t_before += seconds
+
     def _segment_t(self, act, i):
         """Coefficients of segment i (i = -1: from the state before to point 0), transposed:
         (6, n), C-contiguous."""
