@@ -302,11 +302,11 @@ def run_line(g):
     return rms, err[-1], (float(np.median(cruise)), float(np.percentile(speed, 99))), code, out
 
 
-# §3.4 on the position interface runs in the lock-step test mode here: at real time it
-# tracked with 0.17-0.35 mm RMS in most runs but with 24-25 mm (an oscillation at ~1 m/s) in
-# some runs on a loaded machine, fresh-clone CI included (2026-12-17). Open in issue "Real
-# time"; the torque law §3.5 holds 0.07 mm at real time.
-@pytest.mark.parametrize('interface,rms_max,lockstep', [('position', 5e-3, True),
+# Both at real time. §3.4 on the position interface tracked with 0.11-0.13 mm RMS (load ~6,
+# 2026-12-17, three runs) but with 24-25 mm (an oscillation) in some runs on a heavily
+# loaded machine earlier the same day, before the loop's messages went to CDR bytes: the
+# 5 mm bound is for such a machine; the torque law §3.5 holds 0.07 mm.
+@pytest.mark.parametrize('interface,rms_max,lockstep', [('position', 5e-3, False),
                                                         ('effort', 2e-3, False)])
 def test_straight_line_at_0p2_m_per_s(graph, interface, rms_max, lockstep):
     rms, final, speed, code, out = run_line(graph(

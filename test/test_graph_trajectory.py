@@ -45,11 +45,11 @@ GEN = CONFIG['trajectory_generator']
 A_MAX = np.array(GEN['max_acceleration'])
 TICK = 1.0 / CONFIG['manipulator_plant']['publish_rate']
 RTF = 1.0           # the plant at real time, as a robot runs (INTERFACES.md "Real time")
-# The effort-interface step runs at half speed: at real time in fresh-clone CI (2026-12-17)
-# the computed-torque step overshot 178 % when the controller was starved for tens of ms (a
-# stale torque acting all that time); it passes at real time on a quiet machine. Open in
-# issue "Real time" (controllers that keep up under load).
-EFFORT_RTF = 0.5
+# The effort-interface step at real time too: 0.00 % overshoot, 0.586 s settling in three
+# runs at load ~6 (2026-12-17). Earlier the same day, at real time in fresh-clone CI, the
+# computed-torque step overshot 178 % when the controller was starved for tens of ms (a stale
+# torque acting all that time), and this test ran at half speed.
+EFFORT_RTF = 1.0
 GOAL = [0.4, 0.3, -0.3, -1.0, 0.3, 1.0, 0.5]
 GOAL2 = [-0.3, 0.5, 0.2, -1.4, -0.2, 0.6, -0.4]
 GOAL3 = [0.2, 0.7, -0.1, -1.1, 0.1, 0.9, 0.3]
