@@ -58,7 +58,13 @@ LIMIT_MARGIN_RAD = 1e-3
 # fails velocities in deg/s or rpm, or zeros while the joint moves.
 VELOCITY_ATOL = 0.02
 VELOCITY_RTOL = 0.1
-VELOCITY_BAD_FRACTION = 0.01   # intervals allowed outside (a late sample, a wrap)
+VELOCITY_BAD_FRACTION = 0.01   # windows allowed outside (a late sample, a wrap)
+# finite differences over this many sample intervals (20 ms at 500 Hz, 0.1 s at 100 Hz)
+RATE_WINDOW = 10
+# The command timeout counts from the driver's receipt of the last command, which the checker
+# sees only through the stamps it has received: allow for the delivery of the last state and
+# the last command on a loaded machine (28 ms measured here under a load average of 4).
+LATENCY_ALLOWANCE_S = 0.05
 # "moves nothing": 1 mrad (and 1 mm for a vehicle's position)
 STILL_RAD = 1e-3
 
@@ -447,7 +453,7 @@ def check_velocity_consistency(key, names, t, q, v, continuous=(), atol=VELOCITY
                                rtol=VELOCITY_RTOL, bad_fraction=VELOCITY_BAD_FRACTION):
     """``key.velocity``: the reported velocities agree with the finite differences of the
     stamped positions: |dq/dt - v| <= atol + rtol |v| on all but ``bad_fraction`` of the
-    intervals, v the mean of the interval's two ends or its end (:func:`_rate_excess`).
+    windows of :data:`RATE_WINDOW` intervals (:func:`_rate_excess`).
     Joints in ``continuous`` are unwrapped first."""
     name = f'{key}.velocity'
     t = np.asarray(t, dtype=float)
@@ -458,15 +464,12 @@ def check_velocity_consistency(key, names, t, q, v, continuous=(), atol=VELOCITY
     for j, n in enumerate(names):
         if n in continuous:
             q[:, j] = np.unwrap(q[:, j])
-    dt = np.diff(t)
-    ok_dt = dt > 0
-    fd = np.diff(q, axis=0)[ok_dt] / dt[ok_dt, None]
-    excess, vm = _rate_excess(fd, v, ok_dt, atol, rtol)
+    fd, excess, vm = _rate_excess(t, q, v, atol, rtol)
     out = np.any(excess > 0, axis=1)
     frac = float(np.mean(out)) if out.size else 0.0
     err = np.abs(fd - vm)
     k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
-    figure = (f'{np.mean(out) * 100:.2f} % of {out.size} intervals outside; worst {names[j]}: '
+    figure = (f'{np.mean(out) * 100:.2f} % of {out.size} windows outside; worst {names[j]}: '
               f'dq/dt {fd[k, j]:.4f} vs v {vm[k, j]:.4f} rad/s; p99 error '
               f'{np.percentile(err, 99):.4f} rad/s; max |v| {np.abs(v).max():.3f} rad/s')
     reason = f'|dq/dt - v| <= {atol:g} rad/s + {rtol:.0%} |v| on {1 - bad_fraction:.0%}'
@@ -475,19 +478,32 @@ def check_velocity_consistency(key, names, t, q, v, continuous=(), atol=VELOCITY
     return Result(name, PASS, figure, reason, frac)
 
 
-def _rate_excess(fd, v, ok, atol, rtol):
-    """How far finite differences ``fd`` (intervals ``ok`` of the samples ``v``) lie outside
-    atol + rtol |v|, against the better of two conventions a driver may report: the
-    instantaneous rate at each sample (then the mean of the interval's two ends is exact
-    for a constant acceleration; a simulator's state) or the mean rate over the interval
-    that ends at the sample (the encoder differences of diff_drive_controller's odometry).
-    Returns (excess (>0: outside), the reference used)."""
-    mid = 0.5 * (v[1:] + v[:-1])[ok]
-    end = v[1:][ok]
+def _rate_excess(t, q, v, atol, rtol, window=RATE_WINDOW):
+    """Finite differences of ``q`` over ``window`` sample intervals against the reported
+    rates ``v``: (dq/dt (M, m), excess (M, m) (> 0: outside atol + rtol |v|), the reference
+    rate). Over each window the displacement is held to the integral of ``v``, in whichever
+    of two conventions a driver uses fits better: ``v`` the instantaneous rate at each sample
+    (the trapezoid over the samples is exact for a constant acceleration; a simulator's
+    state), or the mean rate over the period ending at the sample (diff_drive_controller's
+    encoder odometry; then the sum is exact). A window of several periods averages out
+    stamp jitter: a wall-clock driver stamps a sample up to a period away from when its
+    position was read, which over one period alone can be a 100 % error."""
+    t = np.asarray(t, dtype=float)
+    dt = np.diff(t)
+    m = max(1, min(window, dt.size))
+    cum_mid = np.concatenate([np.zeros((1, v.shape[1])),
+                              np.cumsum(0.5 * (v[1:] + v[:-1]) * dt[:, None], axis=0)])
+    cum_end = np.concatenate([np.zeros((1, v.shape[1])), np.cumsum(v[1:] * dt[:, None], axis=0)])
+    span = t[m:] - t[:-m]
+    ok = span > 0
+    span = span[ok, None]
+    fd = (q[m:] - q[:-m])[ok] / span
+    mid = (cum_mid[m:] - cum_mid[:-m])[ok] / span
+    end = (cum_end[m:] - cum_end[:-m])[ok] / span
     ex_mid = np.abs(fd - mid) - rtol * np.abs(mid) - atol
     ex_end = np.abs(fd - end) - rtol * np.abs(end) - atol
     use_end = ex_end < ex_mid
-    return np.where(use_end, ex_end, ex_mid), np.where(use_end, end, mid)
+    return fd, np.where(use_end, ex_end, ex_mid), np.where(use_end, end, mid)
 
 
 def check_efforts(key, names, lengths, effort, limits):
@@ -535,30 +551,34 @@ def check_odom_frames(key, frames, frame_id='odom', child_frame_id='base_link'):
 def check_odom_twist(key, t, x, y, yaw, vx, vy, wz, atol=VELOCITY_ATOL, rtol=VELOCITY_RTOL,
                      bad_fraction=VELOCITY_BAD_FRACTION):
     """``key.twist``: the twist (in ``base_link``) agrees with the finite differences of the
-    poses: the displacement turned into the body frame at the mid-interval heading over dt
-    against the linear twist, the heading change over dt against the yaw rate (each the
-    interval's mean or end value, :func:`_rate_excess`); tolerances as
-    :func:`check_velocity_consistency` (m/s and rad/s)."""
+    poses: the linear twist turned into odom at each sample's heading and the yaw rate,
+    integrated over windows of :data:`RATE_WINDOW` intervals, against the change of the
+    pose (:func:`_rate_excess`), compared in base_link at the window's start heading;
+    tolerances as :func:`check_velocity_consistency` (m/s and rad/s)."""
     name = f'{key}.twist'
     t = np.asarray(t, dtype=float)
     if t.size < 3:
         return Result(name, SKIP, f'{t.size} samples', 'need at least 3')
     x, y, vx, vy, wz = (np.asarray(a, dtype=float) for a in (x, y, vx, vy, wz))
     yaw = np.unwrap(np.asarray(yaw, dtype=float))
-    dt = np.diff(t)
-    ok = dt > 0
-    dt = dt[ok]
-    mid = (0.5 * (yaw[1:] + yaw[:-1]))[ok]
-    dx, dy = np.diff(x)[ok], np.diff(y)[ok]
-    c, s = np.cos(mid), np.sin(mid)
-    fd = np.column_stack([(c * dx + s * dy) / dt, (-s * dx + c * dy) / dt,
-                          np.diff(yaw)[ok] / dt])
-    excess, mean = _rate_excess(fd, np.column_stack([vx, vy, wz]), ok, atol, rtol)
+    # the twist turned into odom at each sample's heading, then held to the poses there
+    c, s = np.cos(yaw), np.sin(yaw)
+    world = np.column_stack([c * vx - s * vy, s * vx + c * vy, wz])
+    fd_w, excess_w, ref_w = _rate_excess(t, np.column_stack([x, y, yaw]), world, atol, rtol)
+    # figures and the verdict in base_link, at the heading of each window's start
+    k = np.arange(fd_w.shape[0])
+    c0, s0 = c[k], s[k]
+
+    def body(a):
+        return np.column_stack([c0 * a[:, 0] + s0 * a[:, 1], -s0 * a[:, 0] + c0 * a[:, 1],
+                                a[:, 2]])
+    fd, mean = body(fd_w), body(ref_w)
+    excess = np.abs(fd - mean) - rtol * np.abs(mean) - atol
     out = np.any(excess > 0, axis=1)
     frac = float(np.mean(out))
     k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
     label = ('linear.x', 'linear.y', 'angular.z')[j]
-    figure = (f'{frac * 100:.2f} % of {out.size} intervals outside; worst {label}: from poses '
+    figure = (f'{frac * 100:.2f} % of {out.size} windows outside; worst {label}: from poses '
               f'{fd[k, j]:.4f} vs twist {mean[k, j]:.4f}; max speed {np.hypot(vx, vy).max():.3f}'
               f' m/s, max |yaw rate| {np.abs(wz).max():.3f} rad/s')
     reason = (f'|d(pose)/dt - twist| <= {atol:g} + {rtol:.0%} |twist| on '
@@ -627,14 +647,15 @@ def stop_time(t, q, t_from, tol=STILL_RAD, min_rest=0.2):
 
 
 def check_timeout_hold(name, t, q, t_last, timeout, period, window=0.5, settle=0.0,
-                       tol=STILL_RAD, action='holds', columns=None, units='rad'):
+                       tol=STILL_RAD, action='holds', columns=None, units='rad',
+                       latency=LATENCY_ALLOWANCE_S):
     """``name``: after the last command at graph time ``t_last`` the robot stops moving
-    within ``timeout`` + one ``period`` (+ ``settle``, a braking allowance): over
-    ``window`` s from then it moves less than ``tol`` (per column). The time it actually
-    came to rest is the figure."""
+    within ``timeout`` + one ``period`` (+ ``settle``, a braking allowance, + ``latency``,
+    :data:`LATENCY_ALLOWANCE_S`): over ``window`` s from then it moves less than ``tol``
+    (per column). The time it actually came to rest is the figure."""
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
-    deadline = t_last + timeout + period + settle
+    deadline = t_last + timeout + period + settle + latency
     sel = (t >= deadline) & (t <= deadline + window)
     stopped = stop_time(t, q, t_last, tol)
     rest = ('never came to rest' if stopped is None
@@ -647,7 +668,7 @@ def check_timeout_hold(name, t, q, t_last, timeout, period, window=0.5, settle=0
     col, unit = _column(j, columns, units)
     figure = (f'{rest}; {col} moved {moved * 1e3:.3f} m{unit} in the {window:g} s from '
               f'timeout {timeout:g} s + period {period * 1e3:.1f} ms'
-              + (f' + {settle:g} s' if settle else ''))
+              + (f' + {settle:g} s' if settle else '') + f' + {latency * 1e3:.0f} ms')
     reason = (f'{action} within timeout + one period: < '
               f'{np.broadcast_to(tol, dev.shape[1:])[j] * 1e3:g} m{unit} after')
     return Result(name, FAIL if ratio >= 1.0 else PASS, figure, reason, moved)

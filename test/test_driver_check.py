@@ -333,3 +333,16 @@ def test_velocity_as_the_mean_over_the_last_period_passes():
     assert r.status == dc.PASS and r.value == 0.0
     late = np.roll(v, 3)        # a twist three periods late is neither
     assert dc.check_odom_twist('odom', t, x, zeros, zeros, late, zeros, zeros).value > 0
+
+
+def test_velocity_check_survives_the_stamp_jitter_of_a_wall_clock_driver():
+    """A driver that stamps each state up to 0.8 ms away from when it read the joints (a
+    2 ms loop on a loaded machine): over one period that is a 40 % error in dq/dt, over the
+    check's window of ten periods 8 % at most."""
+    t, q, v = motion()
+    rng = np.random.default_rng(1)
+    stamped = t + rng.uniform(-0.8e-3, 0.8e-3, t.size)
+    stamped.sort()
+    r = dc.check_velocity_consistency('js', JOINTS, stamped, q, v)
+    assert r.status == dc.PASS, r
+    assert dc.check_velocity_consistency('js', JOINTS, stamped, q, 0.5 * v).status == dc.FAIL

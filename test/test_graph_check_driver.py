@@ -101,6 +101,22 @@ def test_the_arm_plant_on_the_velocity_interface_holds_and_stops():
     assert 0.3 < rest < 0.6, results['active.timeout']
 
 
+@pytest.mark.parametrize('driver, interface', [
+    ('sim_nodes.mock_plant', 'position'), ('sim_nodes.mock_plant', 'velocity'),
+    ('sim_nodes.example_driver', 'position')])
+def test_the_drivers_on_the_base_class_keep_the_contract(driver, interface):
+    """The mock plant (sim time, /clock) and the example driver for a made-up SDK (wall
+    time, no /clock), both on robolab_ros.ros.driver.JointDriver."""
+    code, report, results, out = check_driver(
+        'manipulator', ['python', '-m', driver, '--ros-args', '-p',
+                        f'command_interface:={interface}'],
+        '--duration', '2', '--allow-motion', '--interface', interface)
+    assert code == 0 and report['passed'], lines(results)
+    for name in ACTIVE + ['active.wrong_length', 'joint_states.rate', 'joint_states.clock',
+                         'joint_states.velocity']:
+        assert results[name]['status'] == 'PASS', lines(results)
+
+
 def test_passive_check_commands_nothing():
     code, report, results, out = check_driver(
         'manipulator', ['python', '-m', PLANTS['manipulator']], '--duration', '3')

@@ -288,47 +288,47 @@ class DriverCheck:
         return next(s for s in self.specs if s.key == key)
 
     def run(self):
-        results = []
         found = self.rec.discover(self.specs, self.wait)
-        self.say('discovered ' + ', '.join(f'{s.topic} ({len(found[s.key])})' for s in self.specs))
-        recorded = []
-        for s in self.specs:
-            eps = found[s.key]
-            results.append(dc.check_present(s, eps))
-            results.append(dc.check_qos(s, eps))
-            if s.direction == 'out' and eps and all(e.msg_type == s.msg_type for e in eps):
-                self.rec.record(s, eps)
-                recorded.append(s)
-        self.recorded = {s.key for s in recorded}
-        # the first message of each topic (matching takes a moment), then the window
+        self.say('discovered ' + ', '.join(f'{s.topic} ({len(found[s.key])})'
+                                           for s in self.specs))
+        # Every topic the driver should publish is recorded, found or not: an optional one
+        # (/clock) may be discovered only after the required ones, and a best-effort reader
+        # matches any publisher. Presence and QoS are judged on the endpoints seen at the end
+        # of the window, when discovery has had all of it.
+        outs = [s for s in self.specs if s.direction == 'out']
+        for s in outs:
+            self.rec.record(s, found[s.key] or [dc.Endpoint('', s.msg_type, 'best_effort',
+                                                            'volatile')])
+        # the first message of each topic found (matching takes a moment), then the window
         deadline = time.monotonic() + self.wait
         while time.monotonic() < deadline and not all(
-                self.rec.monitor.messages(s.topic) for s in recorded):
+                self.rec.monitor.messages(s.topic) for s in outs if found[s.key]):
             time.sleep(0.05)
-        for s in recorded:
+        for s in outs:
             self.rec.monitor.clear(s.topic)
-        self.say(f'recording {", ".join(s.topic for s in recorded) or "nothing"} for '
-                 f'{self.duration:g} s')
+        self.say(f'recording {", ".join(s.topic for s in outs)} for {self.duration:g} s')
         time.sleep(self.duration)
-        passive = {s.key: self.rec.timed(s.topic) for s in recorded}
+        passive = {s.key: self.rec.timed(s.topic) for s in outs}
+        found = {s.key: self.rec.endpoints(s) for s in self.specs}
+        results = []
+        for s in self.specs:
+            results += [dc.check_present(s, found[s.key]), dc.check_qos(s, found[s.key])]
+        self.recorded = {k for k, v in passive.items() if v}
         results += self.passive_checks(passive)
         if self.allow_motion:
             # only the state topic and /clock from here: fewer callbacks on a loaded machine
-            self.rec.unsubscribe(s.topic for s in recorded if s.key in ('wrench',))
+            self.rec.unsubscribe(s.topic for s in outs if s.key in ('wrench',))
             results += self.active_checks(found)
         return results
 
     def passive_checks(self, rec):
         out = []
-        clock = rec.get('clock')
+        clock = rec.get('clock') or None
         for s in self.specs:
             if s.direction != 'out':
                 continue
-            if s.key not in rec:
-                if s.required:
-                    out.append(dc.Result(f'{s.key}.data', dc.SKIP, 'not recorded',
-                                         'the topic is missing or has the wrong type'))
-                continue
+            if not rec[s.key] and not s.required:
+                continue             # an optional topic nobody publishes
             out += stamped_checks(s, rec[s.key], clock, self.wall_tolerance)
             if s.key == 'joint_states':
                 out += joint_state_checks(s.key, rec[s.key], self.urdf, self.expected, True)
@@ -400,6 +400,15 @@ class DriverCheck:
         timed = self.rec.monitor.timed(topic)
         return _stamp(timed[-1][1]) if timed else None
 
+    def _driver_time(self, topic):
+        """The driver's graph time now, as the checker can know it: the latest stamp plus
+        the wall time since it arrived (an upper bound when sim time runs slower)."""
+        timed = self.rec.monitor.timed(topic)
+        if not timed:
+            return None
+        arrival, msg = timed[-1]
+        return _stamp(msg) + max(0.0, time.monotonic() - arrival)
+
     def _wait_graph_time(self, topic, t_until, cap):
         deadline = time.monotonic() + cap
         while time.monotonic() < deadline:
@@ -464,11 +473,12 @@ class DriverCheck:
             return msg(q0 + np.where(np.arange(n) == last, JOINT_SPEED * i / COMMAND_RATE_HZ,
                                      0.0))
         self._stream(pub, moving, MOVE_S)
-        t_last = self._latest_stamp(topic)
+        t_last = self._driver_time(topic)
         if t_last is None:
             return out + [dc.Result('active.timeout', dc.FAIL, 'no joint states during the '
                                     'motion', 'the driver keeps publishing')]
-        self._wait_graph_time(topic, t_last + self.timeout + period + WATCH_S + 0.1,
+        self._wait_graph_time(topic, t_last + self.timeout + period + dc.LATENCY_ALLOWANCE_S
+                              + WATCH_S + 0.1,
                               cap=10.0 * (self.timeout + WATCH_S + 1.0))
         a = arrays()
         out.append(dc.check_timeout_hold('active.timeout', a['t'], a['q'], t_last, self.timeout,
@@ -524,11 +534,12 @@ class DriverCheck:
         self.say('active: drive, then stop commanding')
         mon.clear(topic)
         self._stream(pub, lambda i: msg(DRIVE_SPEED, 0.0), MOVE_S + 0.1)
-        t_last = self._latest_stamp(topic)
+        t_last = self._driver_time(topic)
         if t_last is None:
             return out + [dc.Result('active.timeout', dc.FAIL, 'no odometry during the drive',
                                     'the driver keeps publishing')]
-        self._wait_graph_time(topic, t_last + self.timeout + period + BRAKE_S + WATCH_S + 0.1,
+        self._wait_graph_time(topic, t_last + self.timeout + period + dc.LATENCY_ALLOWANCE_S
+                              + BRAKE_S + WATCH_S + 0.1,
                               cap=10.0 * (self.timeout + WATCH_S + 1.0))
         o = arrays()
         out.append(dc.check_timeout_hold('active.timeout', o['t'], o['pose'], t_last,
