@@ -71,14 +71,13 @@ import time
 import numpy as np
 import pybullet
 from geometry_msgs.msg import WrenchStamped
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from robolab_ros.ros.cdr import JointStateWriter, read_float64_array
-from robolab_ros.ros.driver import missing_subscribers
+from robolab_ros.ros.driver import missing_subscribers, wait_until_ready
 from robolab_ros.ros.params import ParameterError, declare_all
 from robolab_ros.ros.runtime import run_node, running
 from robolab_ros.robots import resolve_urdf
@@ -604,37 +603,7 @@ class ManipulatorPlant(Node):
         return missing_subscribers(self, self.js_pub, self.p.ready_subscribers)
 
     def _wait_until_ready(self, executor, keep_going):
-        """INTERFACES.md "Start of a graph": hold sim time at 0 until every node the graph
-        lists has subscribed to /joint_states, or ``ready_timeout`` s of wall time passed."""
-        if not any(self.p.ready_subscribers):
-            return
-        t_start = time.monotonic()
-        deadline = t_start + self.p.ready_timeout
-        while running(self.context) and keep_going():
-            missing = self.missing_subscribers()
-            if not missing:
-                # The plant sees its own side of each match; a reader takes data only once it
-                # has matched the plant's writer too, which can come later (a recorder lost
-                # the first states without this). The state at t = 0, acknowledged by every
-                # reliable reader, proves both sides.
-                self.publish_state()
-                if not self.js_pub.wait_for_all_acked(Duration(seconds=READY_ACK_TIMEOUT_S)):
-                    self.get_logger().warn('not every /joint_states subscriber acknowledged '
-                                           f'the state at t = 0 within {READY_ACK_TIMEOUT_S} s')
-                self.get_logger().info(f'graph ready after {time.monotonic() - t_start:.2f} s '
-                                       'of wall time: sim time starts')
-                return
-            if time.monotonic() > deadline:
-                self.get_logger().warn(f'graph not ready after {self.p.ready_timeout} s: no '
-                                       f'/joint_states subscription from {missing}; starting '
-                                       'anyway')
-                return
-            self.publish_clock()
-            # a fixed 20 ms wall period: spin_once returns at every event (and this process
-            # may run under SCHED_FIFO), so waiting on it alone made this loop a busy one
-            # that starved the nodes still starting (8711 /clock messages in 20 s, seen)
-            executor.spin_once(timeout_sec=0.0)
-            time.sleep(0.02)
+        wait_until_ready(self, executor, keep_going, READY_ACK_TIMEOUT_S)
 
     def _wait_for_answer(self, executor):
         deadline = time.monotonic() + self.p.lockstep_timeout

@@ -20,16 +20,14 @@ hold after ``command_timeout``) are :class:`robolab_ros.ros.driver.JointDriver`'
 """
 
 import sys
-import time
 
 import numpy as np
-from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
-from robolab_ros.ros.driver import JointDriver, missing_subscribers
+from robolab_ros.ros.driver import JointDriver, wait_until_ready
 from robolab_ros.ros.params import ParameterError
 from robolab_ros.ros.qos import CLOCK_QOS
-from robolab_ros.ros.runtime import make_executor, run_node, running
+from robolab_ros.ros.runtime import make_executor, run_node
 from robolab_ros.ros.topics import CLOCK
 from robolab_ros.robots import resolve_urdf
 from sim_nodes.parameters import MANIPULATOR_PLANT
@@ -112,34 +110,11 @@ class MockPlant(JointDriver):
         c.sec, c.nanosec = divmod(int(round(self.t * 1e9)), 1_000_000_000)
         self.clock_pub.publish(self.clock_msg)
 
-    # -- start of the graph -----------------------------------------------------------------
-    def wait_until_ready(self, executor):
-        wanted = [n for n in self.p.ready_subscribers if n]
-        if not wanted:
-            return
-        deadline = time.monotonic() + self.p.ready_timeout
-        while running(self.context):
-            missing = missing_subscribers(self, self.js_pub, wanted)
-            if not missing:
-                self.publish_state()
-                self.js_pub.wait_for_all_acked(Duration(seconds=2.0))
-                self.get_logger().info('graph ready: sim time starts')
-                return
-            if time.monotonic() > deadline:
-                self.get_logger().warn(f'graph not ready after {self.p.ready_timeout} s: no '
-                                       f'/joint_states subscription from {missing}; starting '
-                                       'anyway')
-                return
-            self.publish_clock()
-            executor.spin_once(timeout_sec=0.0)
-            time.sleep(0.02)
-
-
 def spin(node):
     executor = make_executor(node.context)
     executor.add_node(node)
     node.publish_clock()
-    node.wait_until_ready(executor)
+    wait_until_ready(node, executor)
     node.run(executor)
 
 

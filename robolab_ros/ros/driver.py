@@ -61,6 +61,46 @@ def missing_subscribers(node, publisher, wanted):
     return missing
 
 
+def wait_until_ready(node, executor, keep_going=lambda: True, ack_timeout=2.0):
+    """INTERFACES.md "Start of a graph", for a simulated plant: hold sim time at 0 until every
+    node of ``node.p.ready_subscribers`` has subscribed to /joint_states, or
+    ``node.p.ready_timeout`` s of wall time passed. ``node`` has ``js_pub``,
+    ``publish_state()`` (the state at t = 0) and ``publish_clock()``."""
+    from rclpy.duration import Duration
+
+    from robolab_ros.ros.runtime import running
+    p = node.p
+    if not any(p.ready_subscribers):
+        return
+    log = node.get_logger()
+    t_start = time.monotonic()
+    deadline = t_start + p.ready_timeout
+    while running(node.context) and keep_going():
+        missing = missing_subscribers(node, node.js_pub, p.ready_subscribers)
+        if not missing:
+            # The plant sees its own side of each match; a reader takes data only once it
+            # has matched the plant's writer too, which can come later (a recorder lost the
+            # first states without this). The state at t = 0, acknowledged by every reliable
+            # reader, proves both sides.
+            node.publish_state()
+            if not node.js_pub.wait_for_all_acked(Duration(seconds=ack_timeout)):
+                log.warn('not every /joint_states subscriber acknowledged the state at t = 0 '
+                         f'within {ack_timeout} s')
+            log.info(f'graph ready after {time.monotonic() - t_start:.2f} s of wall time: sim '
+                     'time starts')
+            return
+        if time.monotonic() > deadline:
+            log.warn(f'graph not ready after {p.ready_timeout} s: no /joint_states '
+                     f'subscription from {missing}; starting anyway')
+            return
+        node.publish_clock()
+        # a fixed 20 ms wall period: spin_once returns at every event (and a plant may run
+        # under SCHED_FIFO), so waiting on it alone made this loop a busy one that starved the
+        # nodes still starting (8711 /clock messages in 20 s, seen)
+        executor.spin_once(timeout_sec=0.0)
+        time.sleep(0.02)
+
+
 class CommandGuard:
     """The contract's rules for commands, without ROS: ``check(data)`` -> the command as a
     float array, or None (dropped: :attr:`reason` says why); ``timed_out(now)`` -> True once
