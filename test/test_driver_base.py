@@ -110,3 +110,11 @@ def test_input_gap_pauses_by_the_gap_less_one_period_and_steps_the_law_one_perio
     pause, dt = gaps.gap(2.016, 0.25)                    # a 2 s cut link
     assert pause == pytest.approx(2.014) and dt == pytest.approx(0.002)
     assert len(log.lines) == 1 and 'no joint states for 2.016 s' in log.lines[0]
+
+
+def test_absent_subscribers_by_name_prefix_and_hidden_helper():
+    from robolab_ros.ros.driver import absent_subscribers
+    present = ['joint_controller', '_trajectory_generator_latest', 'robolab_bag_recorder_123']
+    wanted = ['joint_controller', 'trajectory_generator', 'robolab_bag_recorder_*',
+              'endpoint_controller', '']
+    assert absent_subscribers(present, wanted) == ['endpoint_controller']

@@ -336,12 +336,9 @@ class _GraphMonitor:
         with no subscription on it."""
         out = [] if self.node.count_publishers(topic) else [f'no {topic} publisher (is the '
                                                             'driver running?)']
-        present = [i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)]
-        present += [n[1:-len('_latest')] for n in present
-                    if n.startswith('_') and n.endswith('_latest')]
-        absent = [n for n in names
-                  if not any(p == n or (n.endswith('*') and p.startswith(n[:-1]))
-                             for p in present)]
+        from robolab_ros.ros.driver import absent_subscribers
+        absent = absent_subscribers(
+            (i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)), names)
         if absent:
             out.append(f'no {topic} subscription from {absent}')
         return out

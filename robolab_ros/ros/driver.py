@@ -45,17 +45,24 @@ PARAMETERS = {
 }
 
 
-def missing_subscribers(node, publisher, wanted):
-    """The nodes of ``wanted`` that do not subscribe to /joint_states yet (a node's hidden
-    ``_NAME_latest`` helper counts for it; 'NAME*' is a prefix); ``['(discovered, not matched
-    yet)']`` while they are all seen but ``publisher`` has not matched them all."""
-    present = [i.node_name for i in node.get_subscriptions_info_by_topic(JOINT_STATES)]
+def absent_subscribers(present, wanted):
+    """The names of ``wanted`` (a trailing '*' is a prefix) with no node in ``present`` (the
+    node names subscribing to a topic; a node's hidden ``_NAME_latest`` helper counts for
+    NAME, :mod:`robolab_ros.ros.latest`)."""
+    present = list(present)
     present += [n[1:-len('_latest')] for n in present
                 if n.startswith('_') and n.endswith('_latest')]
+    return [n for n in wanted if n and
+            not any(p == n or (n.endswith('*') and p.startswith(n[:-1])) for p in present)]
+
+
+def missing_subscribers(node, publisher, wanted):
+    """The nodes of ``wanted`` that do not subscribe to /joint_states yet;
+    ``['(discovered, not matched yet)']`` while they are all seen but ``publisher`` has not
+    matched them all."""
     wanted = [n for n in wanted if n]
-    missing = [n for n in wanted
-               if not any(p == n or (n.endswith('*') and p.startswith(n[:-1]))
-                          for p in present)]
+    missing = absent_subscribers(
+        (i.node_name for i in node.get_subscriptions_info_by_topic(JOINT_STATES)), wanted)
     if not missing and publisher.get_subscription_count() < len(wanted):
         missing = ['(discovered, not matched yet)']
     return missing
