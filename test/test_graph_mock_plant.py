@@ -22,8 +22,19 @@ def test_mock_plant_reaches_joint_and_pose_goals(graph, interface):  # noqa: F81
     assert _reach(probe, GOAL, timeout=60) < 0.005, launched.output()[-3000:]
 
     # a pose goal: the endpoint pose of another configuration, by forward kinematics
+    position_error, _ = _reach_pose(probe, POSE_GOAL_Q, timeout=60)
+    assert position_error < 1e-3, launched.output()[-3000:]
+
+
+# the endpoint pose of this configuration is the pose goal (a goal the IK can reach)
+POSE_GOAL_Q = np.array(GOAL) + np.array([0.2, -0.1, 0.1, 0.15, 0.0, -0.1, 0.0])
+
+
+def _reach_pose(probe, q_target, timeout):
+    """Publish the endpoint pose of ``q_target`` (FK) on /goal_pose; wait until the arm's
+    endpoint (FK of the latest /joint_states) is within 1 mm of it (or ``timeout``), then
+    0.5 s more: (position error m, orientation error rad) of the last state."""
     model = RobotModel.from_urdf(iiwa_urdf_path(), IIWA_TIP_FRAME)
-    q_target = np.array(GOAL) + np.array([0.2, -0.1, 0.1, 0.15, 0.0, -0.1, 0.0])
     T = model.fk(q_target)
     msg = PoseStamped()
     msg.header.frame_id = 'lbr_iiwa_link_0'
@@ -35,10 +46,14 @@ def test_mock_plant_reaches_joint_and_pose_goals(graph, interface):  # noqa: F81
     assert probe.wait_subscribers(pub)
     pub.publish(msg)
 
-    def error():
-        q = np.array(probe.messages('/joint_states')[-1].position)
-        return np.linalg.norm(model.fk(q)[:3, 3] - T[:3, 3])
-    assert wait_for(lambda: error() < 1e-3, 60), launched.output()[-3000:]
+    def errors():
+        Tq = model.fk(np.array(probe.messages('/joint_states')[-1].position))
+        R = Tq[:3, :3].T @ T[:3, :3]
+        angle = float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+        return float(np.linalg.norm(Tq[:3, 3] - T[:3, 3])), angle
+    wait_for(lambda: errors()[0] < 1e-3, timeout)
+    time.sleep(0.5)   # and it stays there
+    return errors()
 
 
 def test_mock_plant_drops_bad_commands_and_holds():
@@ -93,6 +108,11 @@ def test_a_driver_on_the_base_class_serves_the_graph_with_plant_none():
         assert wait_for(lambda: 'graph ready after' in launched.output(), 60), \
             launched.output()[-3000:]
         assert _reach(probe, GOAL, timeout=60) < 0.005, launched.output()[-3000:]
+        # a pose goal (the planner's IK to a joint trajectory, the driver's lagging servos)
+        position_error, angle_error = _reach_pose(probe, POSE_GOAL_Q, timeout=60)
+        print(f'\npose goal through the example driver: endpoint {position_error * 1e3:.3f} mm, '
+              f'{angle_error * 1e3:.3f} mrad from the goal')
+        assert position_error < 1e-3 and angle_error < 5e-3, launched.output()[-3000:]
     finally:
         launched.interrupt()
         launched.kill()
