@@ -26,6 +26,13 @@ nodes' ``robot_description``; ``--robot-description`` overrides it, default ``ii
 names the layout to load (``config/foxglove_GRAPH.json``). TOPICs restrict what is forwarded
 (default: every topic); ``/tf`` still follows ``/joint_states`` and ``/odom``.
 
+Network: the server listens on 127.0.0.1 (this host only) unless ``--host`` says otherwise
+(then it prints a warning: there is no authentication). It is read-only: it advertises no
+capability but ``assets`` (the meshes of the served URDF, files inside its directory only),
+so a client can subscribe and fetch meshes, and the server refuses client publishing
+(``clientPublish``), parameters, services and the connection graph. Its ROS node serves no
+parameter services.
+
 Errors: a bad command line, an unknown graph or an unusable URDF or port: one line, exit 2.
 Ctrl-C or SIGTERM: the server stops, exit 0.
 """
@@ -58,6 +65,10 @@ STRING_TYPE = 'std_msgs/msg/String'
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 DEFAULT_PORT = 8765
+DEFAULT_HOST = '127.0.0.1'
+# the only capability the server advertises (foxglove-sdk adds it for the asset handler):
+# none of clientPublish, parameters, services, connectionGraph -- read-only
+CAPABILITIES = []
 # /tf from /joint_states at most this often (wall time): a 3D view draws at <= 60 frames/s,
 # and one /tf per 500 Hz JointState measured 40 % of a core against 14 % at 60 Hz
 DEFAULT_TF_RATE = 60.0
@@ -70,7 +81,7 @@ class ViewOptions:
     """What ``robolab view`` serves (see the module docstring)."""
 
     port: int = DEFAULT_PORT
-    host: str = '127.0.0.1'
+    host: str = DEFAULT_HOST
     topics: tuple = ()            # forwarded ROS topics; () = all
     robot_description: str = 'iiwa'   # 'iiwa', 'planar_2dof', a URDF path, or '' for none
     tf_rate: float = DEFAULT_TF_RATE  # max /tf messages per second from /joint_states; 0 = all
@@ -145,8 +156,8 @@ class ViewNode(Node):
         try:
             self.server = foxglove.start_server(
                 name='robolab view', host=options.host, port=options.port,
-                server_listener=self._listener, asset_handler=self._assets,
-                supported_encodings=['cdr'])
+                capabilities=CAPABILITIES, services=None, server_listener=self._listener,
+                asset_handler=self._assets, supported_encodings=['cdr'])
         except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
             raise InputError(f'cannot serve on {options.host}:{options.port}: {exc}') from None
         self.tf = FrameTransformsChannel(TF_TOPIC)
@@ -157,6 +168,10 @@ class ViewNode(Node):
         self._say(f'robolab view: Foxglove WebSocket server on ws://{options.host}:'
                   f'{self.server.port}' + (f' (layout config/foxglove_{options.graph}.json)'
                                            if options.graph else ''))
+        if not _loopback(options.host):
+            self._say(f'robolab view: warning: listening on {options.host}, not only this '
+                      'host: anyone who reaches this port sees every forwarded topic (no '
+                      'authentication, no encryption; read-only)')
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(options.discovery_period, self.discover, clock=steady)
         self.create_timer(SUBSCRIPTION_CHECK_S, self.update_subscriptions, clock=steady)
@@ -359,6 +374,17 @@ class ViewNode(Node):
         return super().destroy_node()
 
 
+def _loopback(host):
+    """True when ``host`` (a listening address) accepts connections from this host only."""
+    import ipaddress
+    if host == 'localhost':
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
 # -- command line -------------------------------------------------------------------------
 def build_parser(prog='robolab view'):
     p = OneLineParser(prog=prog, description='A live Foxglove WebSocket bridge of the running '
@@ -369,8 +395,9 @@ def build_parser(prog='robolab view'):
                         '(default all)')
     p.add_argument('--port', type=int, default=DEFAULT_PORT,
                    help=f'WebSocket port (default {DEFAULT_PORT}; 0 picks a free one)')
-    p.add_argument('--host', default='127.0.0.1',
-                   help='address to listen on (default 127.0.0.1; 0.0.0.0 for other hosts)')
+    p.add_argument('--host', default=DEFAULT_HOST,
+                   help=f'address to listen on (default {DEFAULT_HOST}, this host only; '
+                        '0.0.0.0 for every host that reaches this one: no authentication)')
     p.add_argument('--robot-description', default=None, metavar='URDF',
                    help="'iiwa', 'planar_2dof', a URDF path, or 'none' (default: the "
                         "graph's, else iiwa)")

@@ -5,9 +5,12 @@ do. The exit code is 1 when any check FAILs, else 0. Checks: the Python version 
 wheels are CPython 3.12 only), ``import rclpy``, ``ROS_DOMAIN_ID``,
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (and the older ``ROS_LOCALHOST_ONLY``), the RMW, shared
 memory (``/dev/shm``, Fast DDS's same-host transport), the Fast DDS profile
-(``config/fastdds_discovery.xml`` through ``dds.py``), ``import pybullet``, and DDS discovery
-between two processes it starts on the environment's domain: a publisher, then a subscriber
-that reports how long it took from its participant's creation to the first message.
+(``config/fastdds_discovery.xml`` through ``dds.py``), ``import pybullet``, DDS Security (a
+process tries to create a node with SROS2 switched on: the Fast DDS of the PyPI wheels is
+built without the security libraries, so it cannot, and the line says what to do instead),
+and DDS discovery between two processes it starts on the environment's domain: a publisher,
+then a subscriber that reports how long it took from its participant's creation to the
+first message.
 """
 
 import json
@@ -15,6 +18,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 import xml.etree.ElementTree as ET
 
@@ -24,6 +28,13 @@ from robolab_ros.launch.harness import stop_process
 OK, WARN, FAIL = 'OK', 'WARN', 'FAIL'
 SLOW_DISCOVERY_S = 1.0  # above this a first message is late (the profile gives ~0.1-0.5 s)
 SHM_MIN_FREE = 64 * 2 ** 20
+# what rmw_fastrtps says when a node is created with ROS_SECURITY_ENABLE=true and Fast DDS was
+# built without -DSECURITY=ON (measured with the PyPI wheels, ros-jazzy-rmw-fastrtps-cpp)
+NO_SECURITY_LIBRARIES = "This Fast DDS version doesn't have the security libraries"
+SECURITY_INSTEAD = 'keep the graph on a private network or a VPN, give it a ROS_DOMAIN_ID of ' \
+    'its own, and on one host set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST'
+SECURITY_ENV = ('ROS_SECURITY_ENABLE', 'ROS_SECURITY_STRATEGY', 'ROS_SECURITY_KEYSTORE',
+                'ROS_SECURITY_ENCLAVE_OVERRIDE')
 
 
 def check_python():
@@ -146,6 +157,68 @@ def check_pybullet():
     return OK, f'import pybullet ({r.stdout.strip().splitlines()[-1]})'
 
 
+def probe_security(env, timeout=60.0):
+    """``(created, error)`` of one node created in a child process under ``env``'s
+    ROS_SECURITY_* settings (``doctor_probe security``); ``(False, why)`` if the probe
+    itself failed."""
+    cmd = [sys.executable, '-m', 'robolab_ros.ros.introspection.doctor_probe', 'security']
+    try:
+        r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return False, f'the security probe hung for {timeout:g} s'
+    lines = r.stdout.strip().splitlines()
+    try:
+        result = json.loads(lines[-1])
+    except (IndexError, ValueError):
+        return False, f'the security probe failed: {r.stderr.strip()[-300:]}'
+    return bool(result['created']), str(result['error'])
+
+
+def _first_line(error):
+    """The rmw's own sentence of an rcl error ('error creating node: X, at file:line')."""
+    line = error.strip().splitlines()[0] if error.strip() else ''
+    return line.removeprefix('error creating node: ').split(', at /')[0]
+
+
+def check_security(env, timeout=60.0):
+    """Can a node be created with DDS Security (SROS2) on? Then: what the environment's own
+    ROS_SECURITY_* settings do to every node of a graph."""
+    with tempfile.TemporaryDirectory(prefix='robolab_doctor_keystore_') as keystore:
+        os.mkdir(os.path.join(keystore, 'enclaves'))
+        probe_env = {k: v for k, v in env.items() if k not in SECURITY_ENV}
+        probe_env.update(ROS_SECURITY_ENABLE='true', ROS_SECURITY_STRATEGY='Enforce',
+                         ROS_SECURITY_KEYSTORE=keystore,
+                         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        created, error = probe_security(probe_env, timeout)
+    missing = NO_SECURITY_LIBRARIES in error
+    if missing:
+        level = WARN
+        text = f'DDS security: not available in this build (Fast DDS: "{_first_line(error)}"); ' \
+            'SROS2 (ROS_SECURITY_*) cannot authenticate or encrypt, so whoever reaches this ' \
+            'domain can read and publish every topic and set parameters; instead ' \
+            f'{SECURITY_INSTEAD}'
+    elif created or error:
+        level = OK
+        text = 'DDS security: this build has the security libraries (a node with an empty ' \
+            f'keystore: {_first_line(error) or "created"}); SROS2 keystores can be used'
+    else:
+        return WARN, 'DDS security: unknown (the probe created no node and gave no error)'
+    if env.get('ROS_SECURITY_ENABLE', '').lower() != 'true':
+        return level, text
+    # the user switched it on: what does that do to a node? measured with their settings
+    created, error = probe_security(dict(env), timeout)
+    if not created:
+        if 'error not set' in error and not env.get('ROS_SECURITY_KEYSTORE'):
+            error = 'strategy Enforce and no ROS_SECURITY_KEYSTORE'
+        return FAIL, f'ROS_SECURITY_ENABLE=true: no node can start ({_first_line(error)}); ' \
+            f'unset ROS_SECURITY_ENABLE' + (f'. {text}' if missing else '')
+    if missing:
+        return WARN, 'ROS_SECURITY_ENABLE=true has no effect (strategy ' \
+            f'{env.get("ROS_SECURITY_STRATEGY") or "Permissive"}, no keystore found): nodes ' \
+            f'run without security. {text}'
+    return level, text
+
+
 def check_discovery(env, timeout=10.0):
     """A publisher process, then a subscriber process; the time to its first message."""
     topic = f'/_robolab_doctor_{os.getpid()}'
@@ -191,7 +264,11 @@ def run_checks(env=None, timeout=10.0):
     env = dict(os.environ) if env is None else env
     results = [check_python(), check_rclpy(), check_domain(env), check_discovery_range(env),
                check_rmw(env), check_shm(), check_profile(env), check_pybullet()]
-    if results[1][0] == FAIL or FAIL in (results[2][0], results[3][0]):
+    if results[1][0] == FAIL:
+        results.append((FAIL, 'DDS security: not tried (import rclpy failed)'))
+    else:
+        results.append(check_security(env))
+    if results[1][0] == FAIL or FAIL in (results[2][0], results[3][0], results[-1][0]):
         results.append((FAIL, 'DDS discovery between two processes: not tried (fix the '
                               'failures above first)'))
     else:

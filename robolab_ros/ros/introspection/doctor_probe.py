@@ -5,6 +5,11 @@ std_msgs/String on TOPIC every 10 ms for at most LIFETIME s; ``... sub TOPIC TIM
 prints one JSON line: seconds from creating its participant to the publisher matched and to
 the first message, or ``null`` when nothing came within TIMEOUT s. Both get the DDS profile
 the project's processes get (``dds.py``), on the environment's domain and discovery range.
+
+``... security`` tries to create one node with DDS Security (SROS2) switched on, as the
+environment gives it (``doctor.check_security`` sets ``ROS_SECURITY_ENABLE=true``,
+``ROS_SECURITY_STRATEGY=Enforce`` and an empty keystore), and prints one JSON line:
+``{"created": bool, "error": str}`` -- the node was created, or the error rcl raised.
 """
 
 import json
@@ -14,7 +19,28 @@ import time
 from robolab_ros.dds import apply_profile
 
 
+def security():
+    """Create one node under the environment's ROS_SECURITY_* settings; print the outcome."""
+    import rclpy
+
+    result = {'created': False, 'error': ''}
+    try:
+        rclpy.init()
+        node = rclpy.create_node('_robolab_doctor_security', enable_rosout=False,
+                                 start_parameter_services=False)
+        result['created'] = True
+        node.destroy_node()
+    except Exception as exc:  # noqa: BLE001 - the error is the finding
+        result['error'] = str(exc)
+    finally:
+        rclpy.try_shutdown()
+    print(json.dumps(result), flush=True)
+    return 0
+
+
 def main(argv):
+    if argv[:1] == ['security']:
+        return security()
     role, topic, limit = argv[0], argv[1], float(argv[2])
     apply_profile()
     import rclpy
