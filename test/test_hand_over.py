@@ -82,3 +82,16 @@ def test_bad_paths_are_rejected_with_the_reason_and_no_subscriber_waits(hand_ove
     assert hand_over.state(DT, READY, subscribed=False).waiting
     assert hand_over.state(2 * DT, READY).publish is None    # subscribed: planned now
     assert hand_over.state(3 * DT, READY).publish is not None
+
+
+def test_a_path_after_a_pause_in_watching_waits_for_a_current_state(hand_over):
+    # the node stopped watching /joint_states at t = 1 s; the arm's clock ran on meanwhile.
+    # Planned from the old stamp, the plan would start in the past and be dropped as late.
+    hand_over.state(1.0, READY)
+    hand_over.stale()
+    step = hand_over.request(JointPath(list(IIWA_JOINTS), [READY + 0.1]))
+    assert step.publish is None and hand_over.plan is None and hand_over.busy
+    assert hand_over.state(30.0, READY).publish is None         # planned from t = 30 s
+    plan = hand_over.state(30.0 + DT, READY).publish
+    assert plan is not None and plan.t_start == pytest.approx(30.0 + LEAD)
+    assert hand_over.attempts == 0

@@ -12,11 +12,12 @@ from robolab_ros.launch.launcher import launch_main
 
 
 def ready(params):
-    """The nodes that subscribe to /joint_states from the start: the generator and the
-    controller that commands the plant (the planner subscribes only while a goal needs the
-    state; in joint mode the endpoint controller only while its pose has a subscriber)."""
+    """The nodes that subscribe to /joint_states from the start: the controller that
+    commands the plant (the planner and the trajectory generator subscribe only while a goal
+    needs the state; in joint mode the endpoint controller only while its pose has a
+    subscriber)."""
     joint = params.get('joint_controller', {}).get('mode', 'joint') == 'joint'
-    return ['trajectory_generator', 'joint_controller' if joint else 'endpoint_controller']
+    return ['joint_controller' if joint else 'endpoint_controller']
 
 
 # what `--record` subscribes to before the nodes start (INTERFACES.md "Manipulator")

@@ -32,6 +32,7 @@ redone with twice the lead (up to four times). The math is
 """
 
 import sys
+import time
 
 from geometry_msgs.msg import PoseArray
 from rclpy.clock import Clock, ClockType
@@ -90,6 +91,7 @@ PARAMETERS = {
 }
 
 BUSY_PERIOD_S = 0.005  # wall s between looks at the newest joint state while a path is handled
+LINGER_S = 2.0         # wall s the state subscription stays open after the last path
 
 
 def generator_limits(p):
@@ -126,14 +128,16 @@ class TrajectoryGeneratorNode(Node):
         self.waiting_logged = False
         self.jtc_pub = self.create_publisher(JointTrajectory, JOINT_TRAJECTORY, 10)
         self.ep_pub = self.create_publisher(MultiDOFJointTrajectory, ENDPOINT_TRAJECTORY, 10)
-        # the newest joint state is read when needed: between paths no Python runs for the
-        # 500 Hz stream; while a path is handled a wall timer looks at the newest state
-        # every BUSY_PERIOD_S. The subscription stays open: the hand-over timing works on
-        # the newest stamp, and a subscription made per path can take longer to match than
-        # the 0.2 s lead on a loaded machine (seen in CI)
+        # the newest joint state is read when needed, as the planner does: between paths the
+        # generator does not subscribe to the 500 Hz stream (each delivery costs ~70 us of
+        # CPU here even with no Python callback: ~3 % of a core). A path opens the
+        # subscription and waits for its first fresh state (HandOver.stale), so a slow match
+        # delays the plan but never starts it at an old stamp; while a path is handled a
+        # wall timer looks at the newest state every BUSY_PERIOD_S, and the subscription
+        # stays open LINGER_S after the last path, for goals sent one after another
         self.state = LatestMessage(self, JointState, JOINT_STATES)
-        self.state.open()
         self.busy_timer = None
+        self.idle_since = None   # wall s since nothing was left to do
         self.diag = NodeDiagnostics(self, report=self._report)
         self.create_subscription(JointTrajectory, PLANNER_JOINT_PATH, self._on_joint_path,
                                  LATCHED)
@@ -184,23 +188,40 @@ class TrajectoryGeneratorNode(Node):
             return True
         return False
 
-    def _poll(self):
-        """Busy tick: act on the newest joint state; the timer ends when nothing is left."""
+    def _newest_state(self):
+        """(t, q) of the newest joint state since the subscription opened, or None."""
         msg = self.state.take()
-        state = None if msg is None else self.reader.read(msg, velocity=False)
+        if msg is None or not self.state.fresh:
+            return None
+        return self.reader.read(msg, velocity=False)
+
+    def _poll(self):
+        """Busy tick: act on the newest joint state; LINGER_S of wall time after the last
+        path is handled, the timer ends and the subscription closes."""
+        state = self._newest_state()
         if state is not None:
             self._act(self.hand_over.state(state[0], state[1], self._subscribed()))
-        if not self.hand_over.busy and self.busy_timer is not None:
+        if self.hand_over.busy:
+            self.idle_since = None
+            return
+        now = time.monotonic()
+        if self.idle_since is None:
+            self.idle_since = now
+        elif now - self.idle_since >= LINGER_S and self.busy_timer is not None:
             self.destroy_timer(self.busy_timer)
             self.busy_timer = None
+            self.state.close()
 
     def _new_request(self, path):
-        msg = self.state.take()
-        state = None if msg is None else self.reader.read(msg, velocity=False)
+        if not self.state.is_open:
+            self.state.open()
+            self.hand_over.stale()
+        state = self._newest_state()
         if state is not None:
             self.hand_over.observe(state[0], state[1])
         self._act(self.hand_over.request(path, self._subscribed()))
-        if self.hand_over.busy and self.busy_timer is None:
+        self.idle_since = None
+        if self.busy_timer is None:
             self.busy_timer = self.create_timer(BUSY_PERIOD_S, self._poll,
                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
 

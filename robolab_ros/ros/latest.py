@@ -35,6 +35,13 @@ class LatestMessage:
         self._qos = QoSProfile(depth=1, reliability=reliability)
         self._sub = None
         self._last = None
+        self._fresh = False
+
+    @property
+    def fresh(self):
+        """True once a message has arrived since the subscription was (re)opened: until
+        then :meth:`take` can only give the last message of an earlier opening."""
+        return self._fresh
 
     @property
     def is_open(self):
@@ -43,6 +50,7 @@ class LatestMessage:
     def open(self):
         """Subscribe (matching takes a few ms between participants that know each other)."""
         if self._sub is None:
+            self._fresh = False
             self._sub = self._node.create_subscription(self._type, self._topic,
                                                        lambda _msg: None, self._qos)
 
@@ -70,6 +78,7 @@ class LatestMessage:
             time.sleep(POLL_S)
         if fresh is not None:
             self._last = fresh
+            self._fresh = True
         return self._last
 
     def destroy(self):

@@ -102,6 +102,7 @@ class HandOver:
         self.sent = None         # (t_start, t_sent) of the plan being resent
         self.lead = self.lead_time
         self.attempts = 0
+        self.current = True      # False from stale() until the next observed state
 
     @property
     def busy(self):
@@ -128,6 +129,13 @@ class HandOver:
         if self.t is None:
             self.gen.start_state(t, q)   # the rest position
         self.t, self.q = t, q
+        self.current = True
+
+    def stale(self):
+        """The newest state known is old (the node stopped watching the state between
+        paths): a path waits for the next observed state before it is planned, so no plan
+        starts at an old stamp's time."""
+        self.current = False
 
     def state(self, t, q, subscribed=True):
         """The newest joint state (stamp s, positions): hand over, plan, or resend."""
@@ -146,8 +154,8 @@ class HandOver:
                 setattr(step, name, getattr(other, name))
 
     def _try_plan(self, subscribed):
-        if self.t is None:
-            return Step()                # planned on the first joint state
+        if self.t is None or not self.current:
+            return Step()                # planned on the next joint state
         if not subscribed:
             return Step(waiting=True)
         t_start = self.t + self.lead
