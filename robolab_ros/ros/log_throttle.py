@@ -1,0 +1,58 @@
+"""One log line a second per kind of rejection, however fast bad input comes.
+
+rclpy's ``throttle_duration_sec`` throttles a call site: a node that rejects goals from one
+place would then hide a second, different rejection that follows the first within the
+period. :class:`KindThrottle` throttles by the text of the line with its numbers taken out,
+so the same mistake repeated at 1 kHz gives one line a second (the next line says how many
+were not logged), while two different mistakes each get their line.
+"""
+
+import re
+import time
+
+_NUMBER = re.compile(r'[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?')
+
+
+def kind_of(text):
+    """``text`` with every number replaced by '#': the key lines are throttled by.
+
+    >>> kind_of('waypoint 3 is not finite: x = 1e+300 m')
+    'waypoint # is not finite: x = # m'
+    """
+    return _NUMBER.sub('#', text)
+
+
+class KindThrottle:
+    """``throttle(log_fn, text)`` calls ``log_fn(text)`` unless a line of the same kind went
+    out less than ``period`` s (wall time) ago; then it only counts it.
+
+    >>> lines, now = [], [0.0]
+    >>> t = KindThrottle(1.0, clock=lambda: now[0])
+    >>> for i in range(5):
+    ...     t(lines.append, f'bad goal {i}')
+    >>> t(lines.append, 'other mistake')
+    >>> now[0] = 1.5
+    >>> t(lines.append, 'bad goal 9')
+    >>> lines
+    ['bad goal 0', 'other mistake', 'bad goal 9 (4 more of this kind in the last 1.5 s)']
+    """
+
+    def __init__(self, period=1.0, clock=time.monotonic, max_kinds=256):
+        self.period = period
+        self.clock = clock
+        self.max_kinds = max_kinds
+        self._kinds = {}     # kind -> [wall s of the last line, lines not logged since]
+
+    def __call__(self, log_fn, text):
+        now = self.clock()
+        kind = kind_of(text)
+        entry = self._kinds.get(kind)
+        if entry is not None and now - entry[0] < self.period:
+            entry[1] += 1
+            return
+        if entry is not None and entry[1]:
+            text = f'{text} ({entry[1]} more of this kind in the last {now - entry[0]:.1f} s)'
+        if entry is None and len(self._kinds) >= self.max_kinds:
+            self._kinds.clear()       # a flood of ever new kinds: forget, stay bounded
+        self._kinds[kind] = [now, 0]
+        log_fn(text)
