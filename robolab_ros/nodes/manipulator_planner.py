@@ -28,9 +28,10 @@ Subscribes
   (positions only, ``time_from_start`` 0: untimed);
 - ``/joint_states``: the current position, the start of a Cartesian plan.
 
-A rejected goal is one error line naming what is wrong; nothing is published, so the current
-motion continues. A goal that arrives before the first joint state or before the trajectory
-generator has subscribed waits (the latest one) and goes out then.
+A rejected goal is one error line naming what is wrong (the same rejection repeated: one
+line a second, :class:`~robolab_ros.ros.log_throttle.KindThrottle`); nothing is published, so
+the current motion continues. A goal that arrives before the first joint state or before the
+trajectory generator has subscribed waits (the latest one) and goes out then.
 """
 
 import sys
@@ -52,6 +53,7 @@ from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.latest import LatestMessage
+from robolab_ros.ros.log_throttle import KindThrottle
 from robolab_ros.ros.qos import LATCHED
 from robolab_ros.ros.topics import (GOAL_JOINT_PATH, GOAL_JOINTS, GOAL_POSE, GOAL_POSE_PATH,
                                     JOINT_STATES, PLANNER_CARTESIAN_PATH, PLANNER_JOINT_PATH,
@@ -104,6 +106,8 @@ class ManipulatorPlanner(Node):
         self.pending = None    # a goal message waiting for the first joint state
         self.outgoing = None   # (publisher, msg) waiting for the generator to subscribe
         self.waiting_logged = False
+        # a rejection is one line; the same one repeated (a script at 1 kHz) one a second
+        self.rejections = KindThrottle()
         self.joint_pub = self.create_publisher(JointTrajectory, PLANNER_JOINT_PATH, LATCHED)
         self.cart_pub = self.create_publisher(PoseArray, PLANNER_CARTESIAN_PATH, LATCHED)
         self.via_pub = self.create_publisher(JointTrajectory, PLANNER_JOINT_VIA_PATH, LATCHED)
@@ -179,7 +183,7 @@ class ManipulatorPlanner(Node):
         try:
             pub, out, text = plan(msg)
         except InputError as exc:
-            self.get_logger().error(f'rejected {topic}: {exc}')
+            self.rejections(self.get_logger().error, f'rejected {topic}: {exc}')
             return self._done()
         self.get_logger().info(text)
         self._send(pub, out)

@@ -38,6 +38,10 @@ Speed: ``speed`` until the end comes within braking distance, then sqrt(2 decel 
 distance of the CoG to the end), 0 once the end is reached: the vehicle stops there.
 Without fresh ``/odom`` (``odom_timeout``) it commands a stop.
 
+A ``/plan`` in another frame than ``/odom``'s, with a non-finite point or an orientation that
+is not a unit quaternion (its heading would be meaningless) is rejected with one line
+(repeated: one a second) and the last plan stays.
+
 Diagnostics, every tick: ``/vehicle_lateral_controller/diagnostics`` (std_msgs/
 Float64MultiArray, the layout of :data:`DIAGNOSTICS_LAYOUT`, also in ``layout.dim[0].label``)
 and ``/vehicle_lateral_controller/mode`` (std_msgs/String: the active law, ``hold`` or
@@ -61,6 +65,7 @@ from robolab_ros.ros.params import (Param, declare_all, finite_list, non_negativ
 from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
+from robolab_ros.ros.log_throttle import KindThrottle
 from robolab_ros.ros.qos import PLAN_QOS
 from robolab_ros.ros.topics import (BICYCLE_REFERENCE, LANE_VISIBLE, LATERAL_DIAGNOSTICS,
                                     LATERAL_MODE, LEAD_VEHICLE, ODOM, PLAN)
@@ -208,6 +213,8 @@ class VehicleLateralController(Node):
                                 mpc=mpc, **{name: getattr(p, name) for name in _LOOP_PARAMETERS})
         self.last_tick = None
         self.waiting_logged = False
+        self.rejections = KindThrottle()   # the same rejection repeated: one line a second
+        self.odom_frame = 'odom'           # /plan is in the frame of /odom (INTERFACES.md)
 
         self.ref_pub = self.create_publisher(
             TwistStamped, BICYCLE_REFERENCE,
@@ -260,16 +267,21 @@ class VehicleLateralController(Node):
             self.get_logger().warn(f'dropped /odom: non-finite pose/twist {values}',
                                    throttle_duration_sec=1.0)
             return
+        self.odom_frame = msg.header.frame_id or self.odom_frame
         self.loop.set_odometry(conversions.seconds(msg.header.stamp), pose.position.x,
                                pose.position.y, conversions.yaw(q), tw.linear.x, tw.linear.y,
                                tw.angular.z)
 
     def _on_plan(self, msg):
         try:
-            path = path_from_poses(*conversions.path_arrays(msg))
+            frame = msg.header.frame_id
+            if frame not in ('', self.odom_frame):
+                raise InputError(f'header.frame_id {frame!r}; expected {self.odom_frame!r} '
+                                 '(the frame of /odom)')
+            path = path_from_poses(*conversions.path_arrays(msg, checked=True))
         except InputError as exc:
-            self.get_logger().error(f'rejected /plan ({len(msg.poses)} poses): {exc}; keeping '
-                                    f'the last plan')
+            self.rejections(self.get_logger().error, f'rejected /plan ({len(msg.poses)} '
+                            f'poses): {exc}; keeping the last plan')
             return
         self.loop.set_path(path)
         self.get_logger().info(f'new /plan: {len(msg.poses)} poses, {path.length:.2f} m')
@@ -295,7 +307,11 @@ class VehicleLateralController(Node):
         now = self.get_clock().now().nanoseconds * 1e-9
         dt = 1.0 / self.p.control_rate if self.last_tick is None else now - self.last_tick
         if dt <= 0:
-            return  # the clock did not move (or went back: a restarted sim)
+            if dt < 0:
+                # the clock went back (a /clock stamped in the future before, a restarted
+                # sim): tick on from the new time instead of waiting until it passes the old
+                self.last_tick = now
+            return
         self.last_tick = now
         tick = self.loop.update(now, dt)
         if tick is None:

@@ -30,6 +30,7 @@ from robolab_ros.ros.params import (Param, declare_all, finite_list, non_negativ
 from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import NodeDiagnostics
+from robolab_ros.ros.log_throttle import KindThrottle
 from robolab_ros.ros.qos import PLAN_QOS
 from robolab_ros.ros.topics import PLAN, ROUTE
 from robolab_ros.vehicle.planning import (SCENARIOS, max_curvature_for, scenario_path,
@@ -65,6 +66,7 @@ class VehiclePlanner(Node):
         self.p = declare_all(self, PARAMETERS)
         self.kappa_max = max_curvature_for(self.p.wheelbase, self.p.max_steer)
         self.pub = self.create_publisher(PathMsg, PLAN, PLAN_QOS)
+        self.rejections = KindThrottle()   # the same rejection repeated: one line a second
         self.create_subscription(PathMsg, ROUTE, self._on_route, PLAN_QOS)
         self.diag = NodeDiagnostics(self)
         if self.p.scenario != 'none':
@@ -97,8 +99,8 @@ class VehiclePlanner(Node):
             path = spline_path(x, y, self.p.spacing, start_heading=ends[0],
                                end_heading=ends[1])
         except InputError as exc:
-            self.get_logger().error(f'rejected /route ({len(msg.poses)} poses): {exc}; the last '
-                                    f'plan stays')
+            self.rejections(self.get_logger().error, f'rejected /route ({len(msg.poses)} '
+                            f'poses): {exc}; the last plan stays')
             return
         self._publish(path, f'/route of {len(msg.poses)} waypoints')
 

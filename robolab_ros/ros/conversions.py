@@ -168,12 +168,21 @@ def fill_yaw(q, heading):
 # -- planar paths ---------------------------------------------------------------------------
 
 
-def path_arrays(msg):
-    """(x, y, heading) arrays (m, m, rad) of a nav_msgs/Path's poses (heading = yaw)."""
+def path_arrays(msg, checked=False):
+    """(x, y, heading) arrays (m, m, rad) of a nav_msgs/Path's poses (heading = yaw).
+
+    With ``checked`` (a receiver that uses the headings) every orientation must be a unit
+    quaternion (:func:`unit_quaternion`; an unnormalised or zero one has no meaningful yaw)
+    and every position finite, else InputError naming ``poses[i]``.
+    """
     n = len(msg.poses)
     x, y, h = np.empty(n), np.empty(n), np.empty(n)
     for i, ps in enumerate(msg.poses):
         x[i], y[i] = ps.pose.position.x, ps.pose.position.y
+        if checked:
+            if not (math.isfinite(x[i]) and math.isfinite(y[i])):
+                raise InputError(f'poses[{i}].pose.position ({x[i]}, {y[i]}) m is not finite')
+            unit_quaternion(quat_wxyz(ps.pose.orientation), f'poses[{i}].pose.orientation')
         h[i] = yaw(ps.pose.orientation)
     return x, y, h
 
