@@ -204,3 +204,23 @@ def test_lateral_controller_ticks_on_after_the_clock_went_back():
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_vehicle_planner_refuses_a_route_point_at_1e300_m():
+    """The fuzz's /route with a waypoint at 1e300 m crashed the planner (the arc length
+    overflowed, scipy's spline raised ValueError): now one error naming the waypoint."""
+    from robolab_ros.errors import InputError
+    from robolab_ros.ros.conversions import check_coordinates, path_arrays, path_msg
+    from robolab_ros.vehicle.planning import spline_path
+    for value in (1e300, -1e300, 2e6):
+        for axis in ('x', 'y'):
+            route = path_msg([-1.5, -0.75, 0.0], [0.0, 0.0, 0.0], [0.0] * 3, 'odom', None)
+            setattr(route.poses[1].pose.position, axis, value)
+            x, y, _ = path_arrays(route)
+            with pytest.raises(InputError, match=r'poses\[1\]\.pose\.position .* beyond 1e\+06'):
+                check_coordinates(x, y)
+            with pytest.raises(InputError, match=r'poses\[1\].*beyond'):
+                path_arrays(route, checked=True)
+    x, y, _ = path_arrays(path_msg([-1.5, 0.0], [0.0, 999_999.0], [0.0] * 2, 'odom', None))
+    check_coordinates(x, y)                  # within the bound
+    spline_path(x, y, 0.05 * 1e5)

@@ -6,8 +6,9 @@ publishes ``/plan`` (same QoS): the cubic spline through the waypoints resampled
 heading as its orientation. With ``use_route_headings`` the first and last waypoint's
 orientation (when it is a unit quaternion) clamp the spline's end tangents.
 
-A route with fewer than two points, a NaN/inf coordinate, repeated consecutive points or a
-frame other than ``frame_id`` is rejected with one log line naming it; the last plan stays.
+A route with fewer than two points, a NaN/inf coordinate or one beyond 1e6 m, repeated
+consecutive points or a frame other than ``frame_id`` is rejected with one log line naming
+it; the last plan stays.
 A plan tighter than the vehicle can drive (curvature above tan(max_steer) / wheelbase) is
 published with a warning.
 
@@ -85,6 +86,7 @@ class VehiclePlanner(Node):
         x, y, _ = conversions.path_arrays(msg)
         frames = [ps.header.frame_id for ps in msg.poses]
         try:
+            conversions.check_coordinates(x, y)
             validate_route(x, y, msg.header.frame_id, self.p.frame_id, self.p.min_separation,
                            frames)
             ends = [None, None]

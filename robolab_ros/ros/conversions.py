@@ -24,6 +24,10 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from robolab_ros import rotations
 from robolab_ros.errors import InputError
 
+#: m: a planar path coordinate beyond this is refused (1e300 overflowed the arc length to inf
+#: and crashed the spline fit: tools/fuzz.py)
+MAX_COORDINATE = 1e6
+
 # -- time -------------------------------------------------------------------------------------
 
 
@@ -182,9 +186,22 @@ def path_arrays(msg, checked=False):
         if checked:
             if not (math.isfinite(x[i]) and math.isfinite(y[i])):
                 raise InputError(f'poses[{i}].pose.position ({x[i]}, {y[i]}) m is not finite')
+            check_coordinates(x[i:i + 1], y[i:i + 1], i)
             unit_quaternion(quat_wxyz(ps.pose.orientation), f'poses[{i}].pose.orientation')
         h[i] = yaw(ps.pose.orientation)
     return x, y, h
+
+
+def check_coordinates(x, y, first=0):
+    """InputError naming ``poses[i]`` when a finite coordinate is beyond
+    :data:`MAX_COORDINATE` (non-finite ones are left to the caller's own message)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    far = np.flatnonzero((np.abs(x) > MAX_COORDINATE) & np.isfinite(x)
+                         | (np.abs(y) > MAX_COORDINATE) & np.isfinite(y))
+    if far.size:
+        i = int(far[0])
+        raise InputError(f'poses[{first + i}].pose.position ({x[i]:g}, {y[i]:g}) m is beyond '
+                         f'{MAX_COORDINATE:g} m')
 
 
 def path_msg(x, y, heading, frame_id, stamp):
