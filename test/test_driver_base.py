@@ -95,8 +95,9 @@ def test_plant_mock_only_where_a_mock_exists():
     from robolab_ros.launch.graph import LaunchError, node_module
     assert node_module('manipulator_plant', mock=True) == 'sim_nodes.mock_plant'
     assert node_module('manipulator_plant') == 'sim_nodes.manipulator_plant'
-    with pytest.raises(LaunchError, match='vehicle_plant has no mock'):
-        node_module('vehicle_plant', mock=True)
+    assert node_module('vehicle_plant', mock=True) == 'sim_nodes.mock_plant'
+    with pytest.raises(LaunchError, match='diff_drive_plant has no mock'):
+        node_module('diff_drive_plant', mock=True)
 
 
 def test_input_gap_pauses_by_the_gap_less_one_period_and_steps_the_law_one_period():
@@ -118,3 +119,108 @@ def test_absent_subscribers_by_name_prefix_and_hidden_helper():
     wanted = ['joint_controller', 'trajectory_generator', 'robolab_bag_recorder_*',
               'endpoint_controller', '']
     assert absent_subscribers(present, wanted) == ['endpoint_controller']
+
+
+# -- the car: VehicleDriver's reference rule, the mock car's kinematic bicycle ------------------
+
+def test_bicycle_reference_to_speed_and_steering_clipped_with_a_note():
+    from robolab_ros.ros.driver import bicycle_command
+    L = 0.325
+    # R = 2 m at 1 m/s: omega = 0.5 rad/s, delta = atan(L / R)
+    speed, steer, notes = bicycle_command(1.0, 0.5, 0.0, L, 5.0, 0.6)
+    assert speed == 1.0 and steer == pytest.approx(np.arctan(L / 2.0), abs=1e-15)
+    assert not notes
+    # backwards on the same circle: the yaw rate flips with the speed, the steering does not
+    assert bicycle_command(-1.0, -0.5, 0.0, L, 5.0, 0.6)[1] == pytest.approx(steer, abs=1e-15)
+    # at a standstill the yaw rate says nothing: the last steering stays
+    assert bicycle_command(0.0, 0.3, 0.123, L, 5.0, 0.6)[:2] == (0.0, 0.123)
+    speed, steer, notes = bicycle_command(7.0, 20.0, 0.0, L, 5.0, 0.6)
+    assert (speed, steer) == (5.0, 0.6)
+    assert '7.000 m/s clipped to +-5.0 m/s' in notes['speed']
+    assert 'clipped to +-0.6 rad' in notes['steer']
+    assert bicycle_command(1.0, -20.0, 0.0, L, 5.0, 0.6)[1] == -0.6
+
+
+def car(**kw):
+    from sim_nodes.mock_plant import MockCar
+    args = dict(pose=(0.0, 0.0, 0.0), wheelbase=0.325, track=0.2, rear_track=0.2,
+                wheel_radius=0.05, brake_deceleration=5.0)
+    args.update(kw)
+    return MockCar(**args)
+
+
+def test_mock_car_drives_the_circle_of_its_steering():
+    c = car()
+    delta, v, dt = 0.3, 1.5, 0.01
+    R = 0.325 / np.tan(delta)                      # rear-axle circle, centre (0, R)
+    c.command = (v, delta)
+    for _ in range(300):
+        c.step(dt)
+    theta = v * 3.0 / R                            # heading turned after 3 s
+    np.testing.assert_allclose(c.pose(), [R * np.sin(theta), R * (1 - np.cos(theta)), theta],
+                               atol=1e-12)
+    np.testing.assert_allclose(c.twist, [v, 0.0, v / R], rtol=1e-12)
+    q, qd = c.joints()
+    # hinges at the Ackermann angles: each steered wheel perpendicular to its radius
+    np.testing.assert_allclose(q[:2], [np.arctan(0.325 / (R - 0.1)),
+                                       np.arctan(0.325 / (R + 0.1))], atol=1e-12)
+    # each wheel rolled the length of its own arc: rear R -+ B/2, front hypot(R -+ B/2, L)
+    arcs = theta * np.array([R - 0.1, R + 0.1, np.hypot(R - 0.1, 0.325),
+                             np.hypot(R + 0.1, 0.325)])
+    np.testing.assert_allclose(q[2:], arcs / 0.05, rtol=1e-12)
+    np.testing.assert_allclose(qd[2:], arcs / 3.0 / 0.05, rtol=1e-12)
+
+
+def test_mock_car_brakes_to_a_stop_at_its_deceleration():
+    c = car(pose=(1.0, 2.0, np.pi / 2))
+    c.command = (2.0, 0.0)
+    c.step(0.01)
+    c.command = None                               # braking: 2 m/s at 5 m/s^2 -> 0.4 s
+    y0 = c.y
+    for _ in range(37):                            # 0.37 s: not stopped yet
+        c.step(0.01)
+    assert c.speed == pytest.approx(2.0 - 5.0 * 0.37, abs=1e-12)
+    for _ in range(20):                            # the stop falls inside a period
+        c.step(0.013)
+    assert c.speed == 0.0 and c.twist == (0.0, 0.0, 0.0)
+    # straight along +y, v0^2 / (2 a) = 0.4 m
+    assert c.y - y0 == pytest.approx(0.4, abs=1e-12) and c.x == pytest.approx(1.0, abs=1e-12)
+
+
+def test_mock_car_geometry_from_the_racecar_urdf():
+    from robolab_ros.ros.params import ParameterError
+    from robolab_ros.robots import pybullet_data_path
+    from sim_nodes.mock_plant import vehicle_geometry
+    from sim_nodes.parameters import VEHICLE_PLANT
+    import os
+    urdf = os.path.join(pybullet_data_path(), 'racecar', 'racecar.urdf')
+    steering, drive = (VEHICLE_PLANT[k].default for k in ('steering_joints', 'drive_joints'))
+    # the racecar of DESIGN.md: L = 0.325 m, track 0.2 m
+    assert vehicle_geometry(urdf, steering, drive) == pytest.approx((0.325, 0.2, 0.2))
+    with pytest.raises(ParameterError, match="'drive_joints'.*expected 2 joints"):
+        vehicle_geometry(urdf, steering, ['left_rear_wheel_joint', 'no_such_joint'])
+    with pytest.raises(ParameterError, match='front-steered'):
+        vehicle_geometry(urdf, drive, steering)
+
+
+def test_mock_lead_vehicle_headway_ahead_and_the_blocked_window():
+    from sim_nodes.mock_plant import LeadVehicle
+    x = np.linspace(0.0, 10.0, 201)
+    lead = LeadVehicle(True, 1.0, 3.0, 6.5)
+    assert lead.sense(0.0, 0.0, 0.0) == (True, None)           # no plan yet
+    lead.set_plan(x, np.zeros_like(x), np.zeros_like(x))
+    visible, point = lead.sense(1.0, 0.2, 0.0)
+    assert visible and point == pytest.approx((1.0, -0.2), abs=1e-9)
+    seen = [lead.sense(xi, 0.1, 0.2) for xi in np.arange(1.1, 8.0, 0.1)]   # drive along
+    hidden = [xi for xi, (v, _) in zip(np.arange(1.1, 8.0, 0.1), seen) if not v]
+    assert min(hidden) == pytest.approx(3.0) and max(hidden) == pytest.approx(6.4)
+    # in base_link, yawed 0.2 rad left of the path: the lead 1 m ahead on the path
+    c, s = np.cos(0.2), np.sin(0.2)
+    assert seen[-1][1] == pytest.approx((c * 1.0 - s * 0.1, -s * 1.0 - c * 0.1), abs=1e-9)
+    assert LeadVehicle(False, 1.0, 3.0, 6.5).sense(4.0, 0.0, 0.0) == (True, None)
+
+
+def test_the_mock_is_picked_by_its_node_name():
+    from sim_nodes.mock_plant import mocked_node
+    assert mocked_node(['x', '--ros-args', '-r', '__node:=vehicle_plant']) == 'vehicle_plant'
+    assert mocked_node(['x', '--ros-args', '--params-file', 'p.yaml']) == 'manipulator_plant'

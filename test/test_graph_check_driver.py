@@ -117,6 +117,41 @@ def test_the_drivers_on_the_base_class_keep_the_contract(driver, interface):
         assert results[name]['status'] == 'PASS', lines(results)
 
 
+CAR_DRIVERS = [
+    pytest.param('vehicle', ['python', '-m', 'sim_nodes.mock_plant', '--ros-args', '-r',
+                             '__node:=vehicle_plant'], id='vehicle-mock'),
+    pytest.param('vehicle', ['python', '-m', 'sim_nodes.example_vehicle_driver'],
+                 id='vehicle-example-driver'),
+    pytest.param('diff_drive', None, id='diff_drive-mock', marks=pytest.mark.skip(
+        reason='no diff-drive mock yet (--plant mock refuses the diff_drive graph); '
+               'check-driver diff_drive runs against the PyBullet husky above')),
+]
+
+
+@pytest.mark.parametrize('graph, driver', CAR_DRIVERS)
+def test_the_car_mock_and_the_car_driver_on_the_base_class_keep_the_contract(graph, driver):
+    """The vehicle mock (sim time, /clock, as the launcher starts it for --plant mock) and the
+    stand-in for the racecar (a made-up car SDK, wall time, no /clock), both on
+    robolab_ros.ros.driver.VehicleDriver."""
+    code, report, results, out = check_driver(graph, driver, '--duration', '2',
+                                              '--allow-motion')
+    assert code == 0 and report['passed'], lines(results)
+    for name in MUST_PASS[graph] + ACTIVE + ['active.twist', 'vehicle_joint_states.limits',
+                                             'vehicle_joint_states.efforts']:
+        if name == 'clock.rate' and 'mock' not in driver[2]:
+            assert results['clock.present']['status'] == 'SKIP', lines(results)
+            continue
+        assert results[name]['status'] == 'PASS', lines(results)
+    clock = 'sim time' if 'mock' in driver[2] else 'wall time'
+    assert clock in results['odom.clock']['reason'], results['odom.clock']
+    assert 'dropped reference: non-finite' in out and 'braking to a stop' in out, out
+    # braked within the reference timeout (1.0 s) and the checker's allowances
+    rest = float(results['active.timeout']['figure'].split('at rest ')[1].split(' s')[0])
+    print(f"\n{driver[2]}: odom {results['odom.rate']['figure']}; at rest {rest:.3f} s after "
+          'the last reference')
+    assert rest < 1.0 + 0.01 + 0.3 + 0.05
+
+
 def test_passive_check_commands_nothing():
     code, report, results, out = check_driver(
         'manipulator', ['python', '-m', PLANTS['manipulator']], '--duration', '3')

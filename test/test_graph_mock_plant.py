@@ -1,5 +1,8 @@
-"""``robolab launch manipulator --plant mock``: the whole graph (planner, generator, joint
-controller) on the mock plant (ideal integration, no pybullet), at real time."""
+"""The mocks and the driver base classes end to end, at real time: ``robolab launch
+manipulator --plant mock`` (planner, generator, joint controller on the ideal integrator, no
+pybullet) and ``robolab launch vehicle --plant mock`` (the kinematic bicycle); ``--plant
+none`` with the template drivers (robolab_ros.ros.driver JointDriver / VehicleDriver) in
+processes of their own reaching a joint goal, a pose goal and the end of a route."""
 
 import time
 
@@ -12,7 +15,9 @@ from robolab_ros import rotations
 from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.robots import IIWA_TIP_FRAME, iiwa_urdf_path
 from support import wait_for
+from robolab_ros.vehicle.planning import scenario_path
 from test_graph_manipulator import GOAL, _reach, graph  # noqa: F401  (fixture)
+from test_graph_vehicle import drive
 
 
 @pytest.mark.parametrize('interface', ['position', 'velocity'])
@@ -119,3 +124,36 @@ def test_a_driver_on_the_base_class_serves_the_graph_with_plant_none():
         code, out = stop(driver)
         probe.close()
     assert 'FakeArmSDK connected' in out
+
+
+# -- the vehicle --------------------------------------------------------------------------------
+
+DLC = scenario_path('double_lane_change', scale=0.1)
+
+
+def test_a_car_driver_on_the_base_class_drives_the_vehicle_graph_with_plant_none():
+    # issue 17 end to end: a driver standing in for the racecar (a made-up car SDK with
+    # lagging speed and steering servos, on VehicleDriver) in its own process, our planner
+    # and lateral controller on wall time without a plant
+    from robolab_ros.launch.harness import graph_env
+    from test_graph_manipulator import reserve_domain_id, start, stop
+    d = reserve_domain_id()
+    driver = start(['python', '-m', 'sim_nodes.example_vehicle_driver'], graph_env(d))
+    try:
+        run = drive('path', DLC, sets=('--plant', 'none'), domain_id=d)
+    finally:
+        code, out = stop(driver)
+    run.report('example vehicle driver, --plant none, the path law on the double lane change')
+    assert code == 0, out[-3000:]
+    assert 'FakeCarSDK connected' in out and 'reference received: driving' in out, out
+    assert run.rms_error_after(1.0) < 0.025 and run.max_error_after(1.0) < 0.05
+    assert run.final_distance_to_end() < 0.1, 'stops at the end of the plan'
+
+
+def test_the_vehicle_graph_drives_the_car_mock():
+    # robolab launch vehicle --plant mock: the kinematic bicycle where the racecar stands
+    run = drive('path', DLC, sets=('--plant', 'mock'))
+    run.report('the car mock, the path law on the double lane change')
+    assert any('mock car: kinematic bicycle' in line for line in run.lines), run.lines[-20:]
+    assert run.rms_error_after(1.0) < 0.025 and run.max_error_after(1.0) < 0.05
+    assert run.final_distance_to_end() < 0.1, 'stops at the end of the plan'

@@ -121,9 +121,10 @@ class Run:
               f'interval {worst:.3f} s), max |delta| {np.abs(self.col("delta")).max():.3f} rad')
 
 
-def drive(law, path, sets=(), timeout=120.0, extra_topics=()):
-    """Launch the vehicle graph, send ``path`` as the route, wait for the stop; a Run."""
-    d = reserve_domain_id()
+def drive(law, path, sets=(), timeout=120.0, extra_topics=(), domain_id=None):
+    """Launch the vehicle graph, send ``path`` as the route, wait for the stop; a Run.
+    ``domain_id``: a domain reserved by the caller (who runs a driver there), else a new one."""
+    d = reserve_domain_id() if domain_id is None else domain_id
     probe = Monitor(d)
     probe.record(Odometry, '/odom')
     probe.record(Float64MultiArray, '/vehicle_lateral_controller/diagnostics')

@@ -27,6 +27,9 @@ PARAMETER_TABLES = {
 # The mock of a plant (``--plant mock``): same node name and parameters, no physics.
 MOCKS = {
     'manipulator_plant': 'sim_nodes.mock_plant:main',
+    # the same module: the node name the launcher gives it (-r __node:=vehicle_plant) picks
+    # the car
+    'vehicle_plant': 'sim_nodes.mock_plant:main',
 }
 
 # Nodes named by INTERFACES.md whose issues have not landed yet.

@@ -249,3 +249,196 @@ class JointDriver(Node):
         if math.isfinite(age) and age > self.period * 10:
             return WARN, f'last valid command {age:.3f} s ago', extra
         return OK, f'{self.p.command_interface} commands', extra
+
+
+# -- a car-like driver behind the bicycle steering controller's reference ----------------------
+
+RACECAR_JOINTS = ('left_steering_hinge_joint', 'right_steering_hinge_joint',
+                  'left_rear_wheel_joint', 'right_rear_wheel_joint',
+                  'left_front_wheel_joint', 'right_front_wheel_joint')
+
+VEHICLE_PARAMETERS = {
+    'joints': Param(list(RACECAR_JOINTS), 'joint names of /vehicle/joint_states, in the order '
+                    'read_joints() gives them (steering hinges and wheels)'),
+    'wheelbase': Param(0.325, 'L of delta = atan(omega L / v), m', positive),
+    'max_steer': Param(0.6, 'bicycle steering limit, rad (larger references are clipped, '
+                       'logged)', positive),
+    'max_speed': Param(5.0, 'speed limit, m/s (larger references are clipped, logged)',
+                       positive),
+    'odom_rate': Param(100.0, '/odom and /vehicle/joint_states rate, Hz', positive),
+    'reference_timeout': Param(1.0, 's without a valid reference before braking', positive),
+    'thread_priority': Param(0, 'SCHED_FIFO priority of the process, 1..99 (ros2_control '
+                             "convention); 0 = normal scheduling", priority),
+}
+V_MIN = 1e-3   # m/s: below this the yaw rate carries no steering information
+
+
+def bicycle_command(u, omega, last_steer, wheelbase, max_speed, max_steer, v_min=V_MIN):
+    """A finite bicycle_steering_controller reference (``linear.x`` u m/s, ``angular.z``
+    omega rad/s of the rear-axle centre) -> (speed m/s, steering angle rad, notes).
+
+    delta = atan(omega L / u) (INTERFACES.md "Vehicle"); below ``v_min`` the yaw rate says
+    nothing about the steering and ``last_steer`` stays. |u| > ``max_speed`` and |delta| >
+    ``max_steer`` are clipped; ``notes`` has a line for each clip ('speed', 'steer').
+    """
+    notes = {}
+    if abs(u) > max_speed:
+        notes['speed'] = f'reference linear.x = {u:.3f} m/s clipped to +-{max_speed} m/s'
+        u = math.copysign(max_speed, u)
+    steer = math.atan(omega * wheelbase / u) if abs(u) >= v_min else last_steer
+    if abs(steer) > max_steer:
+        notes['steer'] = (f'reference steering atan(omega L / u) = {steer:.3f} rad (angular.z = '
+                          f'{omega:.3f} rad/s at {u:.3f} m/s) clipped to +-{max_steer} rad')
+        steer = math.copysign(max_steer, steer)
+    return u, steer, notes
+
+
+class VehicleDriver(Node):
+    """Base class of a car-like driver behind ``/bicycle_steering_controller/reference``, as
+    ros2_controllers' bicycle_steering_controller stands on a real car (INTERFACES.md
+    "Vehicle"): subclass, implement :meth:`read`, :meth:`read_joints`, :meth:`write` and
+    :meth:`brake`, and call :meth:`run`.
+
+    What it does once for every driver:
+
+    - takes the reference (TwistStamped, best effort, depth 1): a non-finite ``linear.x`` or
+      ``angular.z`` is dropped with one warning a second naming the values, and the last
+      valid reference stays (:class:`CommandGuard`); a valid one becomes a speed and a
+      steering angle (:func:`bicycle_command`: delta = atan(omega L / v), clipped to
+      ``max_speed`` / ``max_steer`` with one warning a second) handed to :meth:`write`;
+    - braked from the start until the first valid reference, and after
+      ``reference_timeout`` s without one it calls :meth:`brake` once (the car brakes to a
+      stop) and stays braked until the next valid reference;
+    - publishes ``/odom`` (nav_msgs/Odometry: base_link in ``odom``, the twist in base_link)
+      and ``/vehicle/joint_states`` at ``odom_rate`` with one stamp from :meth:`now`,
+      reliable depth 10, and ``/diagnostics`` at 1 Hz.
+
+    ``wheelbase`` comes from the parameter of that name; a subclass without it (one that
+    reads its geometry from a URDF) sets ``self.wheelbase`` in its ``__init__``.
+    """
+
+    def __init__(self, name, parameters=VEHICLE_PARAMETERS, joints=None, **node_kwargs):
+        from geometry_msgs.msg import TwistStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        from robolab_ros.ros.topics import BICYCLE_REFERENCE, ODOM, VEHICLE_JOINT_STATES
+        super().__init__(name, **node_kwargs)
+        self.p = declare_all(self, parameters)
+        self.joint_names = list(self.p.joints if joints is None else joints)
+        self.wheelbase = getattr(self.p, 'wheelbase', None)
+        self.period = 1.0 / self.p.odom_rate
+        self.guard = CommandGuard(2, self.p.reference_timeout, self.now())
+        self.speed = self.steer = 0.0          # the last valid reference, as written
+        self.odom_pub = self.create_publisher(Odometry, ODOM, 10)
+        self.js_pub = self.create_publisher(JointState, VEHICLE_JOINT_STATES, 10)
+        self.odom_msg, self.js_msg = Odometry(), JointState(name=self.joint_names)
+        self.odom_msg.header.frame_id, self.odom_msg.child_frame_id = 'odom', 'base_link'
+        # polled by the loop before each period (:meth:`poll_references`)
+        self.ref_sub = self.create_subscription(
+            TwistStamped, BICYCLE_REFERENCE, self.on_reference,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.diag = NodeDiagnostics(self, report=self._report, timer=False)
+        self.rate_states = self.diag.rate('odom out')
+        self.rate_references = self.diag.rate('references in')
+
+    # -- what a subclass implements ---------------------------------------------------------
+    def read(self):
+        """(x m, y m, yaw rad) of base_link in odom and its twist in base_link (v_x m/s,
+        v_y m/s, yaw rate rad/s) now: a tuple of six floats."""
+        raise NotImplementedError
+
+    def read_joints(self):
+        """(q, qd, effort) of ``joints`` now, each of len(joints)."""
+        raise NotImplementedError
+
+    def write(self, speed, steer):
+        """Drive at ``speed`` (m/s of the rear-axle centre) with the bicycle steering angle
+        ``steer`` (rad, left +), both within the limits."""
+        raise NotImplementedError
+
+    def brake(self):
+        """No valid reference for ``reference_timeout`` s: brake to a stop."""
+        raise NotImplementedError
+
+    def now(self):
+        """Time of the driver's clock, s (the stamps); wall time here."""
+        return time.time()
+
+    def tick(self):
+        """One period before the state is read (a simulated car advances here)."""
+
+    # -- the loop ----------------------------------------------------------------------------
+    def poll_references(self):
+        """Take every waiting reference; each valid one is written (the newest wins)."""
+        sub = self.ref_sub
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, False)
+            if taken is None:
+                return
+            self.on_reference(taken[0])
+
+    def on_reference(self, msg):
+        u, omega = msg.twist.linear.x, msg.twist.angular.z
+        braked = self.guard.holding
+        if self.guard.check([u, omega], self.now()) is None:
+            self.diag.add('dropped references (non-finite)')
+            self.get_logger().warn(f'dropped reference: non-finite linear.x = {u}, angular.z = '
+                                   f'{omega}', throttle_duration_sec=1.0)
+            return
+        self.rate_references.count()
+        speed, steer, notes = bicycle_command(u, omega, self.steer, self.wheelbase,
+                                              self.p.max_speed, self.p.max_steer)
+        if 'speed' in notes:
+            self.diag.add('clipped references (speed)')
+            self.get_logger().warn(notes['speed'], throttle_duration_sec=1.0)
+        if 'steer' in notes:
+            self.diag.add('clipped references (steering)')
+            self.get_logger().warn(notes['steer'], throttle_duration_sec=1.0)
+        if braked:
+            self.get_logger().info('reference received: driving')
+        self.speed, self.steer = speed, steer
+        self.write(speed, steer)
+
+    def publish_state(self):
+        x, y, yaw, vx, vy, wz = self.read()
+        sec, nanosec = divmod(int(round(self.now() * 1e9)), 1_000_000_000)
+        m = self.odom_msg
+        m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
+        pose, twist = m.pose.pose, m.twist.twist
+        pose.position.x, pose.position.y = float(x), float(y)
+        pose.orientation.z, pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+        twist.linear.x, twist.linear.y, twist.angular.z = float(vx), float(vy), float(wz)
+        self.odom_pub.publish(m)
+        q, qd, effort = self.read_joints()
+        j = self.js_msg
+        j.header.stamp.sec, j.header.stamp.nanosec = sec, nanosec
+        j.position = [float(v) for v in q]
+        j.velocity = [float(v) for v in qd]
+        j.effort = [float(v) for v in effort]
+        self.js_pub.publish(j)
+        self.rate_states.count()
+
+    def cycle(self):
+        """One period: references, the timeout rule, the car's period, the state."""
+        self.poll_references()
+        if self.guard.timed_out(self.now()):
+            self.get_logger().warn(f'no valid reference for {self.guard.timeout} s: braking '
+                                   'to a stop')
+            self.brake()
+        self.tick()
+        self.publish_state()
+
+    # the same loop as the arm's: cycle() every period of wall time, missed periods skipped
+    run = JointDriver.run
+
+    def _report(self):
+        extra = {'braking': self.guard.holding, 'speed (m/s)': self.speed,
+                 'steering (rad)': self.steer}
+        if self.guard.holding:
+            return OK, 'braked (no valid reference)', extra
+        age = self.now() - self.guard.last_valid
+        if math.isfinite(age) and age > 0.25:
+            return WARN, f'last valid reference {age:.3f} s ago', extra
+        return OK, 'driving', extra
