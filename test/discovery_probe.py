@@ -12,8 +12,9 @@ exists, without waiting for subscribers, until SIGINT/SIGTERM or ``--count`` mes
 prints ``ready created_ns=T`` (monotonic ns at publisher creation) and ``published N`` at the
 end. ``idle`` prints ``ready`` once its node exists (it stands for the other processes of a
 graph, which take participant slots on the domain). ``sub`` takes the monotonic time just
-before it creates its node (the DDS participant is created with the first node), subscribes
-as a controller does (reliable, depth 100) and prints one JSON line
+before it creates its node, after the imports every node of this package has done (among them
+:func:`robolab_ros.ros.runtime.preload_type_support`; the DDS participant is created with the
+first node), subscribes as a controller does (reliable, depth 100) and prints one JSON line
 ``{"delay": S, "setup": S, "after_setup": S}``: the seconds from node creation to the first
 message (``null`` after ``--timeout``), the part spent creating the node and the subscription
 (rclpy's own work in this process: parameter services, rosout, type support), and the rest
@@ -96,6 +97,7 @@ def idle():
 def sub(topic, timeout):
     import rclpy
     import rclpy.node  # noqa: F401 - imported before the clock starts, as a node's module does
+    import robolab_ros.ros.runtime  # noqa: F401 - as every node of this package (its preload)
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState

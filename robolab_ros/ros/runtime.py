@@ -25,6 +25,28 @@ except ImportError:  # pragma: no cover - older rclpy
 
 SPIN_TIMEOUT_S = 0.1
 
+
+def preload_type_support():
+    """Load, with this module, the type support rclpy otherwise loads inside the first
+    ``create_node`` of a process: its parameter and type-description services' and the
+    messages every node uses (rosidl_generator_py pulls in rosidl_parser and lark on the
+    way, ~70 modules). Measured here: node + subscription creation ~75-110 ms of CPU
+    without, 15-20 ms with, so a new subscriber matches and gets its first message that
+    much sooner after its node is created (issue 12); the process pays the same once, at
+    import."""
+    from rcl_interfaces import msg as rcl_msg, srv as rcl_srv
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from type_description_interfaces.srv import GetTypeDescription
+
+    for cls in (rcl_srv.DescribeParameters, rcl_srv.GetParameterTypes, rcl_srv.GetParameters,
+                rcl_srv.ListParameters, rcl_srv.SetParameters, rcl_srv.SetParametersAtomically,
+                GetTypeDescription, rcl_msg.ParameterEvent, rcl_msg.Log, Clock, JointState):
+        cls.__class__.__import_type_support__()
+
+
+preload_type_support()
+
 # Set by SIGINT/SIGTERM (see run_node): loops end between callbacks, then the context is
 # shut down, so no callback ever publishes into a dead context.
 _STOP = threading.Event()
