@@ -1,6 +1,8 @@
 """Run every benchmark module (``bench/bench_*.py``) and print its tables.
 
-Usage: ``python -m bench [NAME ...]`` where NAME filters modules by substring.
+Usage: ``python -m bench [NAME ...]`` where NAME filters modules by substring. Modules in
+``NOT_BY_DEFAULT`` (long runs) run only when named: ``python -m bench soak`` (``make soak``
+runs ``python -m bench.bench_soak`` with its own options).
 """
 
 import datetime
@@ -12,6 +14,8 @@ import os
 
 import bench
 
+NOT_BY_DEFAULT = ('bench_soak',)   # 30 minutes: make soak
+
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
@@ -19,6 +23,8 @@ def main(argv=None):
                    if m.name.startswith('bench_'))
     if argv:
         names = [n for n in names if any(a in n for a in argv)]
+    else:
+        names = [n for n in names if n not in NOT_BY_DEFAULT]
     print(f'# robolab_ros benchmarks, {datetime.date.today().isoformat()}, '
           f'Python {platform.python_version()}, {os.cpu_count()} cores')
     failed = []
