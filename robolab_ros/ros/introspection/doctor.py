@@ -32,7 +32,9 @@ SHM_MIN_FREE = 64 * 2 ** 20
 # built without -DSECURITY=ON (measured with the PyPI wheels, ros-jazzy-rmw-fastrtps-cpp)
 NO_SECURITY_LIBRARIES = "This Fast DDS version doesn't have the security libraries"
 SECURITY_INSTEAD = 'keep the graph on a private network or a VPN, give it a ROS_DOMAIN_ID of ' \
-    'its own, and on one host set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST'
+    'its own, and on one host set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (it stops discovery ' \
+    'from other hosts, not a host that names this one in ROS_STATIC_PEERS: a firewall ' \
+    'dropping UDP from other hosts does)'
 SECURITY_ENV = ('ROS_SECURITY_ENABLE', 'ROS_SECURITY_STRATEGY', 'ROS_SECURITY_KEYSTORE',
                 'ROS_SECURITY_ENCLAVE_OVERRIDE')
 
