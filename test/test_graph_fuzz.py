@@ -34,7 +34,10 @@ KNOWN = {
         # every later state look old: the controller stops commanding (the plant holds)
         ('/joint_states', r'stopped acting on valid input'),
     ],
-    'vehicle': [],
+    'vehicle': [
+        # vehicle plant: 'ignored /plan for the lead vehicle' is logged on every message
+        (None, r'vehicle_plant logged \d+ lines'),
+    ],
 }
 
 

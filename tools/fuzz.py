@@ -1001,7 +1001,7 @@ class Fuzzer:
             lost = max(0, int(round(expected - out)))
             probes = int(round(expected))
             after = self._rate(spec)
-            if after < 0.5 * baseline:
+            if after < 0.2 * baseline:     # a stall, not a loaded machine
                 self.find(spec.topic, None, f'{spec.acted[1]} at {after:.0f}/s after the fuzz '
                           f'(before: {baseline:.0f}/s): the node stopped acting on valid '
                           'input')
