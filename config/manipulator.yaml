@@ -114,3 +114,18 @@ endpoint_controller:
     null_space_task: posture           # none | posture | joint_limits | manipulability
     posture: [0.0, 0.6, 0.0, -1.3, 0.0, 0.8, 0.0]
     max_joint_velocity: [1.5, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5]  # rad/s
+
+# The launcher's own settings (robolab_launcher is the launcher's ROS node; no graph node has
+# that name, so this stays a valid ROS 2 parameters file). Respawn, as ros2 launch's
+# Node(respawn=True, respawn_delay=S): a node that exits unexpectedly is started again after
+# respawn_delay s of wall time; `--respawn NODE,...` / `--respawn-delay S` do the same from the
+# command line. A node whose runs keep ending within 60 s is restarted at most respawn_max
+# times in a row (the delay doubling each time); a plant is never respawned (README "Kill and
+# come back").
+robolab_launcher:
+  ros__parameters:
+    respawn_max: 5
+    joint_controller: {respawn: false, respawn_delay: 1.0}
+    endpoint_controller: {respawn: false, respawn_delay: 1.0}
+    trajectory_generator: {respawn: false, respawn_delay: 1.0}
+    manipulator_planner: {respawn: false, respawn_delay: 1.0}

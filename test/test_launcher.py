@@ -149,3 +149,85 @@ def test_cli_errors_exit_nonzero_with_one_line(args, fragments):
     assert len(lines) == 1, r.stderr
     for f in fragments:
         assert f in lines[0], (f, lines[0])
+
+
+# -- respawn settings (README "Kill and come back") -----------------------------------------
+
+def test_respawn_policy_from_config_and_command_line():
+    from robolab_ros.launch.graph import RESPAWN_DELAY_S, respawn_policy
+    settings = {'respawn_max': 2, 'ctrl': {'respawn': True, 'respawn_delay': 0.5}}
+    pol = respawn_policy(GRAPH, settings)
+    assert pol.delays == {'ctrl': 0.5} and pol.max_in_a_row == 2
+    # restarts in a row after short runs: the delay doubles, then the node is left dead
+    assert [pol.next_delay('ctrl', k) for k in range(3)] == [0.5, 1.0, None]
+    assert pol.next_delay('plant', 0) is None
+    assert respawn_policy(GRAPH, {}).delays == {}, 'off unless asked for'
+    assert respawn_policy(GRAPH, {}, ['ctrl']).delays == {'ctrl': RESPAWN_DELAY_S}
+    assert respawn_policy(GRAPH, settings, cli_delay=3).delays == {'ctrl': 3.0}, \
+        '--respawn-delay wins over the config'
+    off = {'ctrl': {'respawn': False}}
+    assert respawn_policy(GRAPH, off, ['ctrl']).delays == {'ctrl': RESPAWN_DELAY_S}
+    assert respawn_policy(GRAPH, settings, started=['plant']).delays == {}, \
+        'a node this launch does not start (--only/--without) is not respawned here'
+
+
+def test_respawn_delay_is_capped():
+    from robolab_ros.launch.graph import RESPAWN_DELAY_MAX_S, RespawnPolicy
+    pol = RespawnPolicy(delays={'ctrl': 1.0}, max_in_a_row=10)
+    assert [pol.next_delay('ctrl', k) for k in range(7)] == \
+        [1.0, 2.0, 4.0, 8.0, 16.0, RESPAWN_DELAY_MAX_S, RESPAWN_DELAY_MAX_S]
+
+
+@pytest.mark.parametrize('settings,cli,delay,fragments', [
+    ({'plant': {'respawn': True}}, None, None, ["'plant' is a plant", 'restart the graph']),
+    ({}, ['plant'], None, ['--respawn', "'plant' is a plant"]),
+    ({}, ['nosuch'], None, ["'nosuch'", 'plant, ctrl']),
+    ({}, ['ctrl'], -1.0, ['--respawn-delay', '>= 0']),
+    ({}, ['ctrl'], float('nan'), ['--respawn-delay', 'nan']),
+    ({'nosuch': {'respawn': True}}, None, None, ["'nosuch'", 'respawn_max', 'plant, ctrl']),
+    ({'ctrl': {'respawn': 'yes'}}, None, None, ['ctrl.respawn', "'yes'"]),
+    ({'ctrl': {'respawn': True, 'respawn_delay': 'x'}}, None, None, ['respawn_delay', "'x'"]),
+    ({'ctrl': {'respawn': True, 'delay': 1}}, None, None, ['ctrl', 'respawn_delay']),
+    ({'ctrl': True}, None, None, ['ctrl', 'mapping']),
+    ({'respawn_max': -1}, None, None, ['respawn_max', '-1']),
+    ({'respawn_max': 2.5}, None, None, ['respawn_max', '2.5']),
+])
+def test_bad_respawn_settings_name_the_field(settings, cli, delay, fragments):
+    from robolab_ros.launch.graph import respawn_policy
+    with pytest.raises(LaunchError) as e:
+        respawn_policy(GRAPH, settings, cli, delay)
+    for f in fragments:
+        assert f in str(e.value), (f, str(e.value))
+
+
+def test_respawn_on_a_node_this_launch_does_not_start_is_an_error():
+    from robolab_ros.launch.graph import respawn_policy
+    with pytest.raises(LaunchError, match="'ctrl'.*does not start"):
+        respawn_policy(GRAPH, {}, ['ctrl'], started=['plant'])
+
+
+def test_launcher_section_is_a_ros2_parameters_section_not_a_node(tmp_path):
+    from robolab_ros.launch.graph import LAUNCHER_SECTION, config_dir, load_launch_settings
+    import os
+    path = os.path.join(config_dir(), 'manipulator.yaml')
+    assert LAUNCHER_SECTION not in load_config(path), 'not a node of the graph'
+    settings = load_launch_settings(path)
+    assert settings['respawn_max'] == 5
+    assert settings['joint_controller'] == {'respawn': False, 'respawn_delay': 1.0}
+    flat = tmp_path / 'flat.yaml'
+    flat.write_text(f'{LAUNCHER_SECTION}:\n  respawn_max: 5\n')
+    with pytest.raises(LaunchError, match='ros__parameters'):
+        load_launch_settings(str(flat))
+    plain = tmp_path / 'plain.yaml'
+    plain.write_text('ctrl:\n  ros__parameters:\n    kp: 1.0\n')
+    assert load_launch_settings(str(plain)) == {}
+
+
+def test_exit_meaning_says_what_the_code_means():
+    from robolab_ros.launch.launcher import exit_meaning
+    assert 'SIGKILL' in exit_meaning(-9) and 'OOM' in exit_meaning(-9)
+    assert 'SIGSEGV' in exit_meaning(-11)
+    assert 'parameters' in exit_meaning(2)
+    assert 'by itself' in exit_meaning(0)
+    assert '7' in exit_meaning(7)
+    assert '99' in exit_meaning(-99)

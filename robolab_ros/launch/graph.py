@@ -93,8 +93,8 @@ def config_dir():
     raise LaunchError(f'no config directory found; looked in {candidates}')
 
 
-def load_config(path):
-    """Read a ROS 2 parameters file: ``{node: {ros__parameters: {...}}}`` -> {node: {...}}."""
+def _read_parameters_file(path):
+    """The YAML mapping of a parameters file; LaunchError for a missing or malformed one."""
     if not os.path.isfile(path):
         raise LaunchError(f'config file {path!r} does not exist')
     try:
@@ -105,8 +105,19 @@ def load_config(path):
     if not isinstance(data, dict):
         raise LaunchError(f'config file {path!r}: top level must map node names to '
                           f'ros__parameters; got {type(data).__name__}')
+    return data
+
+
+def load_config(path):
+    """Read a ROS 2 parameters file: ``{node: {ros__parameters: {...}}}`` -> {node: {...}}.
+
+    The launcher's own section (:data:`LAUNCHER_SECTION`) is not a node of the graph and is
+    left out: :func:`load_launch_settings` reads it."""
+    data = _read_parameters_file(path)
     out = {}
     for node, body in data.items():
+        if node == LAUNCHER_SECTION:
+            continue
         if not isinstance(body, dict) or not isinstance(body.get('ros__parameters', {}), dict):
             raise LaunchError(f'config file {path!r}: node {node!r} must hold a '
                               f'ros__parameters mapping')
@@ -179,3 +190,127 @@ def params_file_text(resolved, use_sim_time, without_clock=()):
                                           and node not in without_clock)}
            for node, params in resolved.items()}
     return yaml.safe_dump(doc, sort_keys=False)
+
+
+# -- the launcher's own settings: respawn ----------------------------------------------------
+
+# The section of a parameters file that holds the launcher's settings: the name of the
+# launcher's own ROS node, so the file stays a valid ROS 2 parameters file (rcl reads the
+# nested keys as parameters ``joint_controller.respawn`` ... of a node no graph has) and no
+# key can collide with a node's parameters.
+LAUNCHER_SECTION = 'robolab_launcher'
+RESPAWN_DELAY_S = 1.0        # s of wall time from the exit to the restart (ros2 launch: 0)
+RESPAWN_MAX = 5              # restarts in a row, each after a run shorter than RESPAWN_STABLE_S
+RESPAWN_STABLE_S = 60.0      # s: a run this long resets the count and the delay (a node
+# that fails at start can take 10-20 s to import and fail on a loaded 2-core machine)
+RESPAWN_DELAY_MAX_S = 30.0   # s: the doubled delay never grows past this
+_NODE_KEYS = ('respawn', 'respawn_delay')
+
+
+@dataclass(frozen=True)
+class RespawnPolicy:
+    """Which nodes come back after an unexpected exit, and when.
+
+    ``delays`` maps each respawned node to its base delay (s of wall time). A node whose run
+    lasted less than ``stable_s`` doubles its delay at each restart in a row (1, 2, 4, 8, 16 s
+    from 1 s; at most ``RESPAWN_DELAY_MAX_S``) and after ``max_in_a_row`` such restarts it is
+    left dead, so a node that dies at once does not loop forever; a run of ``stable_s`` or
+    more starts the count again.
+    """
+
+    delays: dict = field(default_factory=dict)
+    max_in_a_row: int = RESPAWN_MAX
+    stable_s: float = RESPAWN_STABLE_S
+
+    def respawns(self, node):
+        return node in self.delays
+
+    def next_delay(self, node, streak):
+        """Delay before the restart that follows ``streak`` short runs in a row, or None
+        when the node is not respawned or has used up its restarts."""
+        if node not in self.delays or streak >= self.max_in_a_row:
+            return None
+        return min(self.delays[node] * 2 ** streak, max(RESPAWN_DELAY_MAX_S,
+                                                         self.delays[node]))
+
+
+def load_launch_settings(path):
+    """The launcher's section of a parameters file (``robolab_launcher: ros__parameters:``),
+    ``{}`` when it has none."""
+    data = _read_parameters_file(path)
+    body = data.get(LAUNCHER_SECTION)
+    if body is None:
+        return {}
+    if not isinstance(body, dict) or set(body) - {'ros__parameters'} or \
+            not isinstance(body.get('ros__parameters', {}), dict):
+        # rcl refuses the file too ("Cannot have a value before ros__parameters")
+        raise LaunchError(f'config file {path!r}: {LAUNCHER_SECTION} must hold a '
+                          f'ros__parameters mapping and nothing else; got {body!r}')
+    return dict(body.get('ros__parameters') or {})
+
+
+def _delay(source, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not 0.0 <= float(value) < float('inf'):
+        raise LaunchError(f'{source} {value!r}: expected a number of seconds >= 0')
+    return float(value)
+
+
+def respawn_policy(graph, settings, cli_nodes=None, cli_delay=None, started=None):
+    """The :class:`RespawnPolicy` of a launch.
+
+    ``settings`` is the launcher's config section: ``respawn_max: N`` and, per node of
+    ``graph``, ``NODE: {respawn: true, respawn_delay: S}``. ``cli_nodes`` (``--respawn``) adds
+    nodes; ``cli_delay`` (``--respawn-delay``) replaces every respawned node's delay.
+    ``started`` are the nodes this launch starts (``--only``/``--without``): a config entry
+    for another node is kept for the host that starts it, a ``--respawn`` of one is an error.
+    A plant is never respawned (see README "Kill and come back").
+    """
+    names = graph.node_names()
+    plants = {n.name for n in graph.nodes if n.plant}
+    started = set(names if started is None else started)
+    src = f'config {LAUNCHER_SECTION}'
+    delays = {}
+    max_in_a_row = RESPAWN_MAX
+    for key, value in settings.items():
+        if key == 'respawn_max':
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise LaunchError(f'{src}: respawn_max {value!r}: expected an int >= 0')
+            max_in_a_row = value
+            continue
+        if key not in names:
+            raise LaunchError(f'{src}: unknown key {key!r}; expected respawn_max or a node of '
+                              f'graph {graph.name!r}: {", ".join(names)}')
+        if not isinstance(value, dict) or set(value) - set(_NODE_KEYS):
+            raise LaunchError(f'{src}: {key}: expected a mapping of {", ".join(_NODE_KEYS)}; '
+                              f'got {value!r}')
+        on = value.get('respawn', False)
+        if not isinstance(on, bool):
+            raise LaunchError(f'{src}: {key}.respawn {on!r}: expected true or false')
+        delay = _delay(f'{src}: {key}.respawn_delay', value.get('respawn_delay',
+                                                                 RESPAWN_DELAY_S))
+        if on:
+            _check_not_plant(src, key, plants)
+            if key in started:
+                delays[key] = delay
+    for node in cli_nodes or []:
+        if node not in names:
+            raise LaunchError(f'--respawn {node!r}: not a node of graph {graph.name!r}; its '
+                              f'nodes are {", ".join(names)}')
+        _check_not_plant('--respawn', node, plants)
+        if node not in started:
+            raise LaunchError(f'--respawn {node!r}: this launch does not start it '
+                              f'(--only/--without); respawn it on the host that does')
+        delays.setdefault(node, RESPAWN_DELAY_S)
+    if cli_delay is not None:
+        delay = _delay('--respawn-delay', cli_delay)
+        delays = {n: delay for n in delays}
+    return RespawnPolicy(delays=delays, max_in_a_row=max_in_a_row)
+
+
+def _check_not_plant(source, node, plants):
+    if node in plants:
+        raise LaunchError(
+            f'{source}: {node!r} is a plant and is not respawned: a new plant starts '
+            f'simulated time again at 0 with the robot at its initial pose, which the other '
+            f'nodes take for stale input; restart the graph instead')

@@ -27,7 +27,7 @@ import time
 from robolab_ros.launch.domains import reserve_domain_id
 
 __all__ = ['graph_env', 'reserve_domain_id', 'Monitor', 'Launched', 'drive', 'stamp',
-           'start_process', 'stop_process']
+           'start_process', 'stop_process', 'pid_alive']
 
 
 def graph_env(domain_id, discovery_range='LOCALHOST', **extra):
@@ -68,6 +68,16 @@ def stop_process(proc, timeout=5.0):
             continue
     out = proc.stdout.read() if proc.stdout else ''
     return proc.returncode, out
+
+
+def pid_alive(pid):
+    """True while process ``pid`` runs (a zombie, dead but not reaped, does not)."""
+    try:
+        os.kill(pid, 0)
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except (ProcessLookupError, FileNotFoundError):
+        return False
 
 
 def stamp(msg):
@@ -165,12 +175,14 @@ class Launched:
                                      stderr=subprocess.STDOUT, text=True, bufsize=1,
                                      start_new_session=True)
         self.lines = []
+        self.stamped = []    # (time.monotonic() at receipt, line), as ``lines``
         self.log = open(log_path, 'w') if log_path else None
         self.thread = threading.Thread(target=self._read, daemon=True)
         self.thread.start()
 
     def _read(self):
         for line in self.proc.stdout:
+            self.stamped.append((time.monotonic(), line.rstrip('\n')))
             self.lines.append(line.rstrip('\n'))
             if self.log:
                 self.log.write(line)
@@ -190,6 +202,16 @@ class Launched:
             if m:
                 found[m.group(1)] = int(m.group(2))
         return found
+
+    def pid_history(self, node):
+        """Every pid ``node`` was started with, in order (a respawned node has several)."""
+        return [int(m.group(1)) for line in list(self.lines)
+                if (m := re.match(rf'^started {re.escape(node)} pid=(\d+)$', line))]
+
+    def line_time(self, fragment, nth=1):
+        """``time.monotonic()`` when the ``nth`` line holding ``fragment`` arrived, or None."""
+        hits = [t for t, line in list(self.stamped) if fragment in line]
+        return hits[nth - 1] if len(hits) >= nth else None
 
     def wait_line(self, fragment, timeout):
         deadline = time.monotonic() + timeout

@@ -5,10 +5,19 @@ Behaviour (INTERFACES.md, "Launcher behaviour"):
 - one process (and process group) per node, started with the merged parameters file,
   ``use_sim_time``, the chosen ``ROS_DOMAIN_ID`` and ``OPENBLAS_NUM_THREADS=1``;
 - prints ``started NODE pid=PID`` per node, prefixes every output line with ``[NODE]``;
-- a node that exits unexpectedly is reported as ``NODE exited with code N``; the rest keep
-  running, or with ``--exit-on-failure`` the graph stops and the launcher exits 1;
+- a node that exits unexpectedly is reported in one line, ``NODE exited with code N (pid
+  PID, what the code means) after T s; what it means for the graph; respawning or not``; the
+  rest keep running, or with ``--exit-on-failure`` the graph stops and the launcher exits 1;
+- respawn (as ros2 launch's ``respawn=True, respawn_delay=S``): the nodes named in the
+  config's ``robolab_launcher`` section or by ``--respawn`` are started again ``respawn_delay``
+  s after an unexpected exit, with a new ``started NODE pid=PID`` line; a node whose runs
+  keep ending within 60 s is restarted at most 5 times in a row, the delay doubling each
+  time; nothing is respawned while the launcher stops; a plant is never respawned
+  (:func:`robolab_ros.launch.graph.respawn_policy`);
 - Ctrl-C / SIGTERM stop every process within 5 s (SIGINT, then SIGTERM, then SIGKILL, to
-  each process group); ``--duration S`` ends the run after S seconds of graph time.
+  each process group); ``--duration S`` ends the run after S seconds of graph time;
+- at the end one ``summary:`` line counts the nodes, their exits during the run, restarts
+  per node and the exit code.
 
 Exit code: 0 after a clean run; 1 when ``--exit-on-failure`` stopped the graph; 3 when a node
 exited with a non-zero code during the run (the others kept running); 2 for bad arguments.
@@ -23,9 +32,10 @@ import tempfile
 import threading
 import time
 
-from robolab_ros.launch.graph import (LaunchError, config_dir, load_config, node_module,
-                                      parameter_table, params_file_text, parse_set,
-                                      resolve_parameters)
+from robolab_ros.launch.graph import (LaunchError, config_dir, load_config,
+                                      load_launch_settings, node_module, parameter_table,
+                                      params_file_text, parse_set, resolve_parameters,
+                                      respawn_policy)
 from robolab_ros.ros.conversions import seconds
 from robolab_ros.ros.diagnostics import summary_line
 from robolab_ros.ros.topics import JOINT_STATES
@@ -66,13 +76,47 @@ def build_parser(prog):
     p.add_argument('--use-sim-time', choices=('auto', 'true', 'false'), default='auto',
                    help="'auto': true with the sim or mock plant, false with --plant none")
     p.add_argument('--exit-on-failure', action='store_true',
-                   help='stop the whole graph and exit 1 when a node exits unexpectedly')
+                   help='stop the whole graph and exit 1 when a node exits unexpectedly '
+                        '(a respawned node only once it is not restarted any more)')
+    p.add_argument('--respawn', metavar='NODE,...', type=_node_list,
+                   help='start these nodes again after an unexpected exit (as ros2 launch\'s '
+                        'respawn=True; also per node in the config\'s robolab_launcher '
+                        'section); never a plant')
+    p.add_argument('--respawn-delay', type=float, metavar='S',
+                   help='seconds between the exit and the restart of every respawned node '
+                        '(default 1, or the config\'s respawn_delay)')
     return p
 
 
+_SIGNAL_MEANING = {
+    signal.SIGKILL: 'killed by SIGKILL: kill -9 or the kernel\'s OOM killer',
+    signal.SIGSEGV: 'crashed with SIGSEGV: a fault in native code',
+    signal.SIGABRT: 'aborted with SIGABRT: a failed check in native code',
+    signal.SIGTERM: 'stopped by SIGTERM from outside the launcher',
+    signal.SIGINT: 'stopped by SIGINT from outside the launcher',
+    signal.SIGBUS: 'crashed with SIGBUS',
+}
+
+
+def exit_meaning(code):
+    """What a node's exit code says, in a few words (Popen: -N is killed by signal N)."""
+    if code < 0:
+        try:
+            sig = signal.Signals(-code)
+        except ValueError:
+            return f'killed by signal {-code}'
+        return _SIGNAL_MEANING.get(sig, f'killed by {sig.name}')
+    return {0: 'it ended by itself',
+            1: 'it failed: its error is in the lines above',
+            2: 'it refused its parameters or arguments: the line above names them'}.get(
+                code, f'it failed with exit code {code}: its last lines are above')
+
+
 class _Proc:
-    def __init__(self, name, popen):
-        self.name, self.popen, self.reported = name, popen, False
+    def __init__(self, name, popen, argv):
+        self.name, self.popen, self.argv, self.reported = name, popen, argv, False
+        self.started = time.monotonic()
+        self.respawn_at = None          # monotonic time of a pending restart
         self.spoke = threading.Event()  # set at the process's first line of output
 
 
@@ -85,6 +129,9 @@ class Launcher:
         self._lock = threading.Lock()
         self._stop_reason = None
         self.procs = []
+        self.restarts = {}   # node -> restarts in this run
+        self.exits = {}      # node -> exit codes during the run, in order
+        self._streak = {}    # node -> restarts in a row after short runs
 
     # -- set-up ----------------------------------------------------------------------------
     def prepare(self):
@@ -98,9 +145,13 @@ class Launcher:
         config = load_config(cfg_path)
         sets = [parse_set(s) for s in a.set]
         self.params = resolve_parameters(self.graph, config, sets)
+        settings = load_launch_settings(cfg_path)
         # the graph on every host: what --plant leaves; this launch: --only / --without of it
         self.graph_nodes = self.graph.selected(a.plant)
         self.nodes = self._split(self.graph_nodes, a.only, a.without)
+        self.respawn = respawn_policy(self.graph, settings, getattr(a, 'respawn', None),
+                                      getattr(a, 'respawn_delay', None),
+                                      started=[n.name for n in self.nodes])
         if a.plant == 'mock':                     # every plant of the graph needs its mock
             for node in (n for n in self.nodes if n.plant):
                 node_module(node.name, mock=True)
@@ -162,12 +213,15 @@ class Launcher:
         proc.spoke.set()
 
     # -- processes -------------------------------------------------------------------------
-    def _spawn(self, name, argv):
+    def _spawn(self, name, argv, replace=None):
         popen = subprocess.Popen(argv, env=self.env, start_new_session=True,
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                  bufsize=1)
-        proc = _Proc(name, popen)
-        self.procs.append(proc)
+        proc = _Proc(name, popen, argv)
+        if replace is None:
+            self.procs.append(proc)
+        else:       # a respawn takes the place of the dead process (whose group is gone)
+            self.procs[self.procs.index(replace)] = proc
         threading.Thread(target=self._pump, args=(proc,), daemon=True).start()
         self.say(f'started {name} pid={popen.pid}')
         return proc
@@ -244,16 +298,15 @@ class Launcher:
                                  f'{"; ".join(missing)}; going on anyway')
                         clock.restart()
                         waiting = False
-                for p in self.procs:
+                for p in list(self.procs):
                     rc = p.popen.poll()
                     if rc is not None and not p.reported:
                         p.reported = True
-                        self.say(f'{p.name} exited with code {rc}')
-                        if rc != 0:
-                            failed = True
-                        if self.args.exit_on_failure and rc != 0:
-                            self._stop_reason = 'failure'
-                if all(p.reported for p in self.procs):
+                        failed = self._on_exit(p, rc) or failed
+                    elif p.respawn_at is not None and self._stop_reason is None and \
+                            time.monotonic() >= p.respawn_at:
+                        self._respawn(p)
+                if all(p.reported and p.respawn_at is None for p in self.procs):
                     self._stop_reason = self._stop_reason or 'all exited'
                 if self.args.duration and not waiting and \
                         clock.elapsed() >= self.args.duration:
@@ -271,6 +324,8 @@ class Launcher:
             for s, h in old.items():
                 signal.signal(s, h)
         for p in self.procs:
+            if p.respawn_at is not None:
+                self.say(f'{p.name}: respawn cancelled (the launcher is stopping)')
             if not p.reported:
                 p.reported = True
                 self.say(f'{p.name} stopped with code {p.popen.returncode}')
@@ -278,7 +333,71 @@ class Launcher:
             code = 1
         elif failed:
             code = 3
+        self.say(self.summary(code))
         return code
+
+    # -- exits and respawns ----------------------------------------------------------------
+    def _on_exit(self, p, rc):
+        """Report the unexpected exit of ``p`` in one line and plan its restart; True when
+        it counts as a failure (a non-zero code)."""
+        now = time.monotonic()
+        uptime = now - p.started
+        self.exits.setdefault(p.name, []).append(rc)
+        if uptime >= self.respawn.stable_s:
+            self._streak[p.name] = 0
+        streak = self._streak.get(p.name, 0)
+        delay = None
+        if p is self.recorder:
+            plan = 'not respawned (the recorder never is)'
+        elif not self.respawn.respawns(p.name):
+            plan = 'not respawned (respawn is off for it)'
+        elif self._stop_reason is not None:
+            plan = 'not respawned: the launcher is stopping'
+        else:
+            delay = self.respawn.next_delay(p.name, streak)
+            if delay is None:
+                plan = (f'not respawned any more: {streak} restarts in a row, each run shorter '
+                        f'than {self.respawn.stable_s:g} s (respawn_max '
+                        f'{self.respawn.max_in_a_row})')
+            else:
+                plan = (f'respawning in {delay:g} s (restart {streak + 1} of at most '
+                        f'{self.respawn.max_in_a_row} in a row)')
+        self.say(f'{p.name} exited with code {rc} (pid {p.popen.pid}, {exit_meaning(rc)}) '
+                 f'after {uptime:.1f} s; {self._consequence(p)}; {plan}')
+        if delay is not None:
+            p.respawn_at = now + delay
+            self._streak[p.name] = streak + 1
+        elif rc != 0 and self.args.exit_on_failure:
+            self._stop_reason = 'failure'
+        return rc != 0
+
+    def _consequence(self, p):
+        """What the exit of ``p`` means for the rest of the graph."""
+        if p is self.recorder:
+            return 'the nodes keep running; the bag holds what was written until now'
+        if any(n.plant and n.name == p.name for n in self.nodes):
+            return 'the graph has no plant now: nothing moves the robot; the others keep running'
+        hold = [f'{n.name} holds or stops after its {key} ({self.params[n.name][key]:g} s)'
+                for n in self.nodes if n.plant for key in ('command_timeout',
+                                                           'reference_timeout')
+                if key in self.params.get(n.name, {})]
+        others = 'the others keep running'
+        return f'{others}; if it commanded the plant, {hold[0]}' if hold else others
+
+    def _respawn(self, old):
+        """Start the node of ``old`` again (its pending restart is due)."""
+        self.restarts[old.name] = self.restarts.get(old.name, 0) + 1
+        self._spawn(old.name, old.argv, replace=old)
+
+    def summary(self, code):
+        """The launcher's last line: nodes, exits during the run, restarts, exit code."""
+        exits = sum(len(v) for v in self.exits.values())
+        restarts = sum(self.restarts.values())
+        per = ', '.join(f'{n} {k}' for n, k in self.restarts.items())
+        died = ', '.join(f'{n} {"/".join(str(c) for c in v)}' for n, v in self.exits.items())
+        return (f'summary: {len(self.nodes)} nodes; exits during the run: {exits}'
+                f'{f" ({died})" if died else ""}; restarts: {restarts}'
+                f'{f" ({per})" if per else ""}; exit code {code}')
 
 
 class _GraphMonitor:
