@@ -450,7 +450,11 @@ def test_split_graph_on_a_rate_limited_link_stays_safe_and_recovers(hosts):
         assert speed < 1.5 * V_MAX, f'a jump under the limit: {speed:.2f} rad/s'
         assert plant.running() and rest.running()
         assert 'exited with code' not in plant.output() + rest.output()
-        # lifted: the graph reaches the next goal
+        # lifted: the loop is back within ~1 s (bench_hosts); then the next goal is reached.
+        # (A goal sent at the moment of lifting could be planned from the generator's stale
+        # newest state and be rejected as ending in the past: README "Running on several
+        # machines".)
+        time.sleep(3.0)
         _publish_goal(hosts, env, GOAL2)
         assert _reach(probe, GOAL2, 60), rest.output()[-3000:]
         assert 'exited with code' not in plant.output() + rest.output()
