@@ -12,8 +12,10 @@ What is checked, against the plant's own joint states and the launcher's output:
   and the next joint goal is reached;
 - the planner, the generator and the endpoint controller killed mid-motion: the joint
   controller holds the whole trajectory, so the motion in progress still ends at its goal;
-- a node that dies at start is restarted at most ``respawn_max`` times in a row with a
-  doubling delay, then left dead.
+- a node that dies at start is restarted at most ``respawn_max`` times in a row, then left
+  dead;
+- ``--duration`` ends the run while a restart is pending, and nothing is restarted while the
+  launcher stops.
 """
 
 import os
@@ -202,12 +204,12 @@ def test_killed_planner_generator_and_endpoint_controller_come_back():
 
 def test_a_node_that_dies_at_start_is_restarted_at_most_respawn_max_times(tmp_path):
     """A joint list the URDF does not have: the controller exits with code 2 at once, every
-    time. respawn_max 2: started three times (delays 0.2 s, then 0.4 s), then left dead;
-    with --exit-on-failure the launcher stops only then."""
+    time. respawn_max 1: started twice, then left dead; with --exit-on-failure the launcher
+    stops only then. (The doubling delay of longer series: test_launcher.py.)"""
     with open(os.path.join(config_dir(), 'manipulator.yaml')) as f:
         cfg = yaml.safe_load(f)
     cfg['robolab_launcher']['ros__parameters'].update(
-        respawn_max=2, joint_controller={'respawn': True, 'respawn_delay': 0.2})
+        respawn_max=1, joint_controller={'respawn': True, 'respawn_delay': 0.2})
     path = tmp_path / 'manipulator.yaml'
     path.write_text(yaml.safe_dump(cfg))
     d = reserve_domain_id()
@@ -215,17 +217,40 @@ def test_a_node_that_dies_at_start_is_restarted_at_most_respawn_max_times(tmp_pa
                          '--only', 'joint_controller', '--exit-on-failure',
                          '--set', 'joint_controller.joints=[a, b, c, d, e, f, g]'], graph_env(d))
     try:
-        code = launched.wait(180)   # three starts of the node; each ~2 s on a quiet machine
+        code = launched.wait(180)   # two starts of the node; each ~2 s on a quiet machine
     finally:
         launched.stop()
     out = launched.output()
     assert code == 1, out[-3000:]
-    assert len(launched.pid_history('joint_controller')) == 3, out[-3000:]
+    assert len(launched.pid_history('joint_controller')) == 2, out[-3000:]
     deaths = [x for x in launched.lines if x.startswith('joint_controller exited with code 2')]
-    assert len(deaths) == 3, out[-3000:]
+    assert len(deaths) == 2, out[-3000:]
     assert 'refused its parameters' in deaths[0]
-    assert 'respawning in 0.2 s (restart 1 of at most 2' in deaths[0]
-    assert 'respawning in 0.4 s (restart 2 of at most 2' in deaths[1]
-    assert 'not respawned any more: 2 restarts in a row' in deaths[2]
+    assert 'respawning in 0.2 s (restart 1 of at most 1 in a row)' in deaths[0]
+    assert 'not respawned any more: 1 restart in a row' in deaths[1]
     assert 'stopping (failure)' in out
-    assert 'restarts: 2 (joint_controller 2); exit code 1' in out
+    assert 'restarts: 1 (joint_controller 1); exit code 1' in out
+
+
+def test_the_run_ends_at_its_duration_and_a_pending_respawn_is_cancelled():
+    """--duration ends the run while a restart waits (a 60 s delay): the node is not started
+    again while the launcher stops. Wall-time duration (one node, no plant, no /clock)."""
+    d = reserve_domain_id()
+    launched = Launched(['manipulator', '--domain-id', str(d), '--only', 'joint_controller',
+                         '--use-sim-time', 'false', '--duration', '4', '--respawn',
+                         'joint_controller', '--respawn-delay', '60'], graph_env(d))
+    try:
+        assert launched.wait_line('started joint_controller pid=', 30), launched.output()
+        pid = launched.pids()['joint_controller']
+        os.kill(pid, signal.SIGKILL)
+        code = launched.wait(60)
+    finally:
+        launched.stop()
+    out = launched.output()
+    assert code == 3, out[-3000:]
+    assert f'joint_controller exited with code -9 (pid {pid}' in out
+    assert 'respawning in 60 s' in out
+    assert 'stopping (duration)' in out
+    assert 'joint_controller: respawn cancelled (the launcher is stopping)' in out
+    assert launched.pid_history('joint_controller') == [pid]
+    assert 'restarts: 0; exit code 3' in out

@@ -356,7 +356,8 @@ class Launcher:
         else:
             delay = self.respawn.next_delay(p.name, streak)
             if delay is None:
-                plan = (f'not respawned any more: {streak} restarts in a row, each run shorter '
+                plan = (f'not respawned any more: {streak} restart{"s" * (streak != 1)} in a '
+                        f'row, each run shorter '
                         f'than {self.respawn.stable_s:g} s (respawn_max '
                         f'{self.respawn.max_in_a_row})')
             else:
