@@ -49,7 +49,14 @@ Mirrors joint_state_broadcaster + forward_command_controller + force_torque_sens
 - safety: a command with NaN/inf or the wrong length is dropped with a throttled warning and
   the last valid command stays; after ``command_timeout`` s of sim time without a valid
   command it holds the current position (effort mode: gravity-compensated PD hold,
-  G(q) + M(q) (hold_kp e - hold_kd qd), from PyBullet's own inverse dynamics).
+  G(q) + M(q) (hold_kp e - hold_kd qd), from PyBullet's own inverse dynamics). These are
+  the rules of :class:`robolab_ros.ros.driver.CommandGuard`, the driver base class's, with
+  its envelope (:class:`~robolab_ros.ros.driver.JointEnvelope`): commands clipped to the
+  URDF's position, velocity or effort limits (a throttled warning naming joint, field and
+  value), a position command more than ``max_position_step`` from the measured position
+  refused, velocity and effort commands slowed near the position limits from the measured
+  state so that no joint runs through one (PyBullet also caps each joint's speed at the
+  URDF velocity limit); /diagnostics counts dropped, refused and clipped commands.
 
 Start of a graph (INTERFACES.md): with ``ready_subscribers`` (the launcher fills it in) sim
 time stays at 0 until each listed node subscribes to ``/joint_states``; then the state at
@@ -77,7 +84,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from robolab_ros.ros.cdr import JointStateWriter, read_float64_array
-from robolab_ros.ros.driver import missing_subscribers, wait_until_ready
+from robolab_ros.ros.driver import (CommandGuard, JointEnvelope, missing_subscribers,
+                                    urdf_limits, wait_until_ready)
 from robolab_ros.ros.params import ParameterError, declare_all
 from robolab_ros.ros.runtime import run_node, running
 from robolab_ros.robots import resolve_urdf
@@ -92,6 +100,8 @@ PARAMETERS = MANIPULATOR_PLANT
 MAX_LAG_S = 0.01  # wall s behind schedule before the plant stops catching up
 READY_ACK_TIMEOUT_S = 2.0  # wall s for the subscribers to acknowledge the state at t = 0
 WORLD_FRAMES = ('', 'world')
+BRAKE_HORIZON = 4  # physics steps: the envelope lands a joint on its limit over about this
+BRAKE_MARGIN = 2e-3  # rad inside the limits where the state-dependent limits aim
 
 
 class ManipulatorSim:
@@ -111,10 +121,13 @@ class ManipulatorSim:
         self.interface = p.command_interface
         self._build()
         self.step_count = 0
+        self._q_seen = (-1, None)    # (step, positions) of the last state read
         self.hold_q = self.read_state()[0].copy()
         self.command = None          # last valid command (np.ndarray), None before the first
-        self.last_valid_step = None  # step of the last valid command
-        self.holding = True
+        self.target = None           # the command after the state-dependent limits
+        self.guard = CommandGuard(len(self.joints), p.command_timeout, 0.0, self.envelope)
+        self._next_check = 0         # step of the next state-dependent limit check
+        self.limited_steps = 0       # steps on which those limits changed the command
         self.push = None             # (force (3,), torque (3,), step received), world frame
         self._ft_sum = np.zeros(6)
         self._ft_count = 0
@@ -179,6 +192,28 @@ class ManipulatorSim:
         self._forces = self.effort_limit.tolist()
         self._motors_dirty = True
         self.surface = self._build_surface() if p.contact_surface else None
+        self.envelope = self._build_envelope(urdf)
+
+    def _build_envelope(self, urdf):
+        """The safety envelope (:class:`robolab_ros.ros.driver.JointEnvelope`): the URDF's
+        limits; as braking deceleration half the effort limit over M_jj at
+        ``initial_positions`` (the rest is left for gravity and the other joints), as brake
+        gain half the deadbeat one, M_jj / time_step (stable while M_jj stays above a quarter
+        of that value), and a landing horizon of BRAKE_HORIZON steps (slower than the brake)
+        on a soft limit BRAKE_MARGIN inside the URDF's. PyBullet clamps each joint's speed
+        at the URDF velocity limit too (``maxJointVelocity``), so no joint reaches its
+        braking zone sooner than :meth:`JointEnvelope.quiet_periods` says."""
+        p = self.p
+        lower, upper, velocity, effort = urdf_limits(urdf, self.joints)
+        m = self.mass_diagonal
+        for j, v in zip(self.idx, velocity):
+            if np.isfinite(v) and v > 0:
+                self.pb.changeDynamics(self.robot, j, maxJointVelocity=float(v))
+        return JointEnvelope(self.joints, lower, upper, velocity, effort, self.interface,
+                             p.max_position_step,
+                             deceleration=0.5 * self.effort_limit / m,
+                             brake_gain=0.5 * m / p.time_step, horizon=BRAKE_HORIZON,
+                             margin=BRAKE_MARGIN)
 
     def _build_motor_loops(self, n):
         """Gains of the finite motor loops (``motor_loop: finite``), per joint.
@@ -198,6 +233,7 @@ class ManipulatorSim:
         q_all = [s[0] for s in pb.getJointStates(self.robot, movable)]
         m = np.array(pb.calculateMassMatrix(self.robot, q_all))
         m_diag = np.array([m[k, k] for k in (movable.index(j) for j in self.idx)])
+        self.mass_diagonal = m_diag
         w, zeta = p.servo_bandwidth, p.servo_damping_ratio
         self.servo_stiffness = m_diag * w * w
         self.servo_damping = 2.0 * zeta * m_diag * w
@@ -239,7 +275,20 @@ class ManipulatorSim:
     def read_state_lists(self):
         """:meth:`read_state` as three plain lists (cheaper when they go into a message)."""
         states = self.pb.getJointStates(self.robot, self.idx)
-        return [s[0] for s in states], [s[1] for s in states], [s[3] for s in states]
+        q = [s[0] for s in states]
+        self._q_seen = (self.step_count, q)
+        return q, [s[1] for s in states], [s[3] for s in states]
+
+    def measured_positions(self):
+        """q now (rad); the state already read at this step when there is one."""
+        k, q = self._q_seen
+        return np.array(q) if k == self.step_count else self.read_state()[0]
+
+    @property
+    def holding(self):
+        """True while the plant holds position (before the first valid command, after a
+        timeout)."""
+        return self.guard.holding
 
     def link_pose(self, link):
         """(position (3,), rotation (3, 3)) of a link's URDF frame in the world."""
@@ -253,20 +302,23 @@ class ManipulatorSim:
 
     # -- inputs ----------------------------------------------------------------------------
     def set_command(self, data):
-        """Take a command; returns None, or the reason it was dropped."""
-        data = np.asarray(data, dtype=float)
-        if data.shape != (len(self.joints),):
-            return (f'size of input data ({data.size}) is not matching the expected size '
-                    f'({len(self.joints)})')
-        if not np.all(np.isfinite(data)):
-            return f'non-finite values {data.tolist()}'
-        self.command = data
-        self.last_valid_step = self.step_count
-        self.holding = False
+        """Take a command under the contract's rules and the envelope
+        (:class:`~robolab_ros.ros.driver.CommandGuard`): returns None when it was taken
+        (``guard.clipped`` says whether it was clipped to the limits), or the reason it was
+        dropped (``guard.kind`` 'malformed') or refused (``guard.kind`` 'refused': a position
+        jump beyond ``max_position_step``); then the last valid command stays."""
+        guard = self.guard
+        q = self.measured_positions() if self.envelope.max_step != np.inf else None
+        data = guard.check(data, self.step_count * self.p.time_step, q)
+        if data is None:
+            return guard.reason
+        # the state-dependent limits (velocity, effort) act from the next check on: far
+        # from the limits no command can bring a joint to one before it (quiet_periods)
+        self.command = self.target = data
         self._motors_dirty = True
         if self.interface == 'effort':
-            self.applied = np.clip(data, -self.effort_limit, self.effort_limit)
-            self._torques = self.applied.tolist()
+            self.applied = data
+            self._torques = data.tolist()
         return None
 
     def set_external_wrench(self, force, torque):
@@ -294,16 +346,19 @@ class ManipulatorSim:
     def _apply(self):
         """Set the motors for the coming step. Position and velocity targets persist in
         PyBullet, so they are sent only when they change; torques are sent every step."""
-        pb, p = self.pb, self.p
-        stale = (self.last_valid_step is None or
-                 (self.step_count - self.last_valid_step) * p.time_step > p.command_timeout)
-        if stale and not self.holding:
-            self.holding = True
+        pb, p, guard = self.pb, self.p, self.guard
+        guard.timeout = p.command_timeout                    # a live parameter
+        if guard.timed_out(self.step_count * p.time_step):
             self.hold_q = self.read_state()[0]
             self._motors_dirty = True
             self.warn(f'no valid command for {p.command_timeout} s: holding position')
+        state = None
+        if self.step_count >= self._next_check and not guard.holding and \
+                self.interface != 'position':
+            state = self.read_state()
+            self._enforce(state[0], state[1])
         if self.finite:
-            return self._apply_finite()
+            return self._apply_finite(state)
         if self.interface == 'effort':
             if self.holding:
                 # Gravity-compensated PD hold, weighted by the mass matrix so that the
@@ -329,9 +384,31 @@ class ManipulatorSim:
                                          forces=self._forces)
         else:
             pb.setJointMotorControlArray(self.robot, self.idx, pybullet.VELOCITY_CONTROL,
-                                         targetVelocities=self.command.tolist(),
+                                         targetVelocities=self.target.tolist(),
                                          velocityGains=self._velocity_gains,
                                          forces=self._forces)
+
+    def _enforce(self, q, v):
+        """The envelope's state-dependent limits on a velocity or effort command
+        (:meth:`JointEnvelope.limit`); far from every limit, the next check waits for as
+        many steps as no joint can reach its braking zone in."""
+        env, dt = self.envelope, self.p.time_step
+        quiet = env.quiet_periods(q, dt)
+        if quiet > 0 and not (np.abs(v) > env.velocity).any():
+            self._next_check = self.step_count + quiet
+            target = self.command
+        else:
+            self._next_check = self.step_count + 1
+            target = env.limit(self.command, q, v, dt)
+            if (target != self.command).any():
+                self.limited_steps += 1
+        if target is self.target or np.array_equal(target, self.target):
+            return
+        self.target = target
+        self._motors_dirty = True
+        if self.interface == 'effort':
+            self.applied = target
+            self._torques = target.tolist()
 
     def _effort_hold(self, q, v):
         """Effort-mode hold: gravity-compensated PD weighted by the mass matrix."""
@@ -341,9 +418,9 @@ class ManipulatorSim:
         m = np.array(pb.calculateMassMatrix(self.robot, qs))
         return g + m @ (p.hold_kp * (self.hold_q - q) - p.hold_kd * v)
 
-    def _apply_finite(self):
+    def _apply_finite(self, state=None):
         """The motor loops of §3.3 with finite gains: torques, every step."""
-        q, v, _ = self.read_state()
+        q, v, _ = self.read_state() if state is None else state
         if self.interface == 'effort':
             if self.holding:
                 self.applied = np.clip(self._effort_hold(q, v), -self.effort_limit,
@@ -356,7 +433,7 @@ class ManipulatorSim:
             target = self.hold_q if self.holding else self.command
             tau = self.servo_stiffness * (target - q) - self.servo_damping * v
         else:
-            tau = self.servo_damping * (self.command - v)
+            tau = self.servo_damping * (self.target - v)
         self.motor_torque = np.clip(tau, -self.motor_limit, self.motor_limit)
         self.pb.setJointMotorControlArray(self.robot, self.idx, pybullet.TORQUE_CONTROL,
                                           forces=self.motor_torque.tolist())
@@ -484,11 +561,17 @@ class ManipulatorPlant(Node):
     # -- inputs ----------------------------------------------------------------------------
     def _on_command(self, raw, source_ns=None):
         self.answered = self.engaged = True
+        guard = self.sim.guard
         reason = self.sim.set_command(read_float64_array(raw))
         if reason is not None:
-            self.diag.add('dropped commands (malformed)')
-            self.get_logger().warn(f'dropped command: {reason}', throttle_duration_sec=1.0)
+            if guard.kind == 'refused':
+                self.get_logger().warn(f'refused command (holding the last valid one): '
+                                       f'{reason}', throttle_duration_sec=1.0)
+            else:
+                self.get_logger().warn(f'dropped command: {reason}', throttle_duration_sec=1.0)
             return
+        if guard.clipped is not None:
+            self.get_logger().warn(guard.clipped, throttle_duration_sec=1.0)
         self.rate_commands.count()
         self.answers.answer(self.sim.step_count, source_ns)
 
@@ -622,7 +705,8 @@ class ManipulatorPlant(Node):
         a = self.answers.take()
         extra = {'answered fraction': a['fraction'], 'answered': a['answered'],
                  'joint states': a['states'], 'sim time (s)': self.sim.step_count *
-                 self.p.time_step, 'holding': self.sim.holding}
+                 self.p.time_step, 'holding': self.sim.holding, **self.sim.guard.counts(),
+                 'limited near a position limit (steps)': self.sim.limited_steps}
         if a['latency'] is not None:
             extra['answer latency p50 (us)'], extra['answer latency p99 (us)'] = a['latency']
         if a['states'] == 0 or a['answered'] == 0:

@@ -29,6 +29,12 @@ MANIPULATOR_PLANT = {
                                one_of('position', 'velocity', 'effort')),
     'command_timeout': Param(0.5, 's of sim time without a valid command before holding',
                              positive, live=True),
+    # 0.5 rad: 2.5x the 0.2 rad steps of the tests and `tune zn`, >10x the finite servo's
+    # lag and sag at 1 rad/s; a 1 rad jump or an all-zeros command from the ready pose
+    # (1.3 rad on joint 4) is refused (README "Safety envelope")
+    'max_position_step': Param(0.5, 'position interface: a command farther than this from the '
+                               'measured position is refused and the last valid command '
+                               'stays, rad', positive),
     'ready_subscribers': Param([''], 'start of the graph: sim time stays at 0 and no physics '
                                'steps until each of these nodes subscribes to /joint_states '
                                "(a name ending in '*' is a prefix); [''] = start at once",

@@ -95,7 +95,8 @@ def test_position_servo_gives_way_to_a_push_by_k_inverse_jt_f(pin_model):
 
 
 def test_position_servo_saturates_at_its_torque_limit():
-    sim = make_sim(motor_loop='finite', motor_torque_fraction=0.2)
+    # a 0.8 rad jump: beyond the envelope's default max_position_step, so allowed here
+    sim = make_sim(motor_loop='finite', motor_torque_fraction=0.2, max_position_step=1.0)
     target = np.array(sim.p.initial_positions, float) + 0.8       # far away: saturates
     sim.set_command(target)
     peak = np.zeros(7)

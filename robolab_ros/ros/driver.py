@@ -10,9 +10,16 @@ do on a real arm:
   joint) and hands every valid one to :meth:`JointDriver.write`; a command with NaN/inf or
   the wrong length is dropped with one warning a second, naming the value, and the last
   valid command stays (:class:`CommandGuard`);
+- keeps every command inside the URDF limits of ``robot_description``
+  (:class:`JointEnvelope`, as ros2_control's joint_limits do): clipped to the position,
+  velocity or effort limits with one warning a second naming the joint, the field and the
+  value; a position command more than ``max_position_step`` from the measured position is
+  refused (the last valid command stays); velocity and effort commands are limited every
+  period by the measured state so that no joint runs through a position limit;
 - after ``command_timeout`` s without a valid command it calls :meth:`JointDriver.hold` once
   (the arm holds where it is) and stays there until the next valid command;
-- publishes its status on ``/diagnostics`` at 1 Hz: rates, dropped commands, holding.
+- publishes its status on ``/diagnostics`` at 1 Hz: rates, dropped, refused and clipped
+  commands, holding.
 
 A subclass implements three calls for its SDK: ``read() -> (q, qd, effort)`` in ``joints``
 order, ``write(command)`` and ``hold()``. ``sim_nodes/mock_plant.py`` (ideal integration)
@@ -29,7 +36,8 @@ from std_msgs.msg import Float64MultiArray
 
 from robolab_ros.ros.cdr import JointStateWriter, read_float64_array
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
-from robolab_ros.ros.params import Param, declare_all, one_of, positive, priority
+from robolab_ros.ros.params import (Param, ParameterError, declare_all, one_of,
+                                    positive, priority)
 from robolab_ros.ros.topics import COMMAND_TOPICS, JOINT_STATES
 from robolab_ros.robots import IIWA_JOINTS
 
@@ -42,6 +50,10 @@ PARAMETERS = {
                              live=True),
     'thread_priority': Param(0, 'SCHED_FIFO priority of the process, 1..99 (ros2_control '
                              "convention); 0 = normal scheduling", priority),
+    'robot_description': Param('iiwa', "URDF whose <limit>s bound the commands: 'iiwa', "
+                               "'planar_2dof' or a file path"),
+    'max_position_step': Param(0.5, 'position interface: a command farther than this from '
+                               'the measured position is refused (rad)', positive),
 }
 
 
@@ -108,37 +120,249 @@ def wait_until_ready(node, executor, keep_going=lambda: True, ack_timeout=2.0):
         time.sleep(0.02)
 
 
-class CommandGuard:
-    """The contract's rules for commands, without ROS: ``check(data)`` -> the command as a
-    float array, or None (dropped: :attr:`reason` says why); ``timed_out(now)`` -> True once
-    when ``timeout`` s passed since the last valid command (or since the start)."""
+# -- the safety envelope ---------------------------------------------------------------------
 
-    def __init__(self, n, timeout, now=0.0):
+UNITS = {'position': 'rad', 'velocity': 'rad/s', 'effort': 'N m'}
+
+
+def urdf_limits(urdf, joints):
+    """(lower, upper, velocity, effort) arrays of ``joints`` (in that order) from the URDF
+    file ``urdf``: inf where the URDF has no limit (a continuous joint's position; a velocity
+    or effort of 0, which ros2_control's joint_limits_urdf also reads as none)."""
+    from robolab_ros.driver_check import urdf_joints
+    found = urdf_joints(urdf)
+    missing = [j for j in joints if j not in found]
+    if missing:
+        raise ParameterError(f"parameter 'joints': {missing} not movable joints of {urdf}; "
+                             f'it has {sorted(found)}')
+    lim = [found[j] for j in joints]
+    return tuple(np.array([getattr(x, f) for x in lim], dtype=float)
+                 for f in ('lower', 'upper', 'velocity', 'effort'))
+
+
+class JointEnvelope:
+    """The safety envelope of joint commands (issue 19): whatever sends them, the joints stay
+    inside their URDF limits. No ROS; one instance per command interface.
+
+    Per command (:meth:`saturate`, :meth:`refuse_step`; precomputed arrays, no loop over the
+    joints), as ros2_control's joint_limits (JointSaturationLimiter) saturate a command:
+
+    - clipped to the limits of its field: positions to [lower, upper], velocities to
+      +-velocity, efforts to +-effort; :attr:`note` names the joint, field and value;
+    - position interface: a command farther than ``max_position_step`` rad from the measured
+      position (after the clip) is refused (the caller holds its last valid command).
+
+    With the measured state, every period (:meth:`limit`), as ros2_control's limiters use the
+    actual position:
+
+    - velocity: into the band that stops each joint at its position limits,
+      v_hi = min(velocity, (upper - q) / (h dt), sqrt(2 a (upper - q))) and v_lo likewise
+      (a = ``deceleration`` per joint, rad/s^2, h = ``horizon`` periods; a = inf, h = 1:
+      ros2_control's (upper - q) / dt); past a limit v_hi < 0 drives the joint back (the
+      band aims ``margin`` rad inside the limits, as soft limits lie inside the hard ones);
+    - effort: with ``brake_gain`` k (N m s/rad per joint), JointSoftLimiter's rule inside the
+      braking zone (a joint within its stopping distance of a limit, or beyond its velocity
+      limit): k (v_lo - v) <= tau <= k (v_hi - v), clamped to +-effort -- a brake that lands
+      the joint on its limit; without it JointSaturationLimiter's rule: no effort outward at
+      or past a position limit, or beyond the velocity limit.
+
+    :meth:`quiet_periods` says for how many periods of ``dt`` no joint can reach its braking
+    zone (at its velocity limit), so a plant need not read its state every step far from
+    the limits.
+    """
+
+    def __init__(self, names, lower, upper, velocity, effort, interface,
+                 max_position_step=math.inf, deceleration=None, brake_gain=None,
+                 horizon=1.0, margin=0.0):
+        if interface not in UNITS:
+            raise ParameterError(f"parameter 'command_interface' = {interface!r}; allowed: "
+                                 f'{sorted(UNITS)}')
+        n = len(names)
+        self.names = list(names)
+
+        def arr(v, fill):
+            a = np.full(n, fill, dtype=float) if v is None else np.array(v, dtype=float)
+            if a.shape != (n,):
+                raise ParameterError(f'joint limits: {a.size} values for {n} joints')
+            return a
+        self.lower, self.upper = arr(lower, -math.inf), arr(upper, math.inf)
+        v, e = arr(velocity, math.inf), arr(effort, math.inf)
+        self.velocity = np.where(v > 0, v, math.inf)
+        self.effort = np.where(e > 0, e, math.inf)
+        self.interface, self.unit = interface, UNITS[interface]
+        self.lo, self.hi = {'position': (self.lower, self.upper),
+                            'velocity': (-self.velocity, self.velocity),
+                            'effort': (-self.effort, self.effort)}[interface]
+        if not (max_position_step > 0):
+            raise ParameterError(f"parameter 'max_position_step' = {max_position_step}; "
+                                 'allowed: > 0 rad (.inf: no step check)')
+        self.max_step = float(max_position_step) if interface == 'position' else math.inf
+        self.deceleration = arr(deceleration, math.inf)
+        self.brake_gain = None if brake_gain is None else arr(brake_gain, 0.0)
+        self.horizon = float(horizon)
+        self.margin = float(margin)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            zone = self.velocity ** 2 / (2.0 * self.deceleration)
+        # stopping distance from the velocity limit (0 when either is unlimited)
+        self.stop_distance = np.where(np.isfinite(zone), zone, 0.0)
+        self.note = None
+        # inside(): |x - mid| <= half is False for NaN and +-inf too (half is finite)
+        lo = np.where(np.isfinite(self.lo), self.lo, -1e300)
+        hi = np.where(np.isfinite(self.hi), self.hi, 1e300)
+        self._mid, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+    # -- per command -----------------------------------------------------------------------
+    def inside(self, command):
+        """True when every value of ``command`` is finite and within the limits of its field
+        (the common case, in one pass)."""
+        return bool((np.abs(command - self._mid) <= self._half).all())
+
+    def saturate(self, command):
+        """``command`` clipped to the limits of its field; :attr:`note` says what was clipped
+        (None: nothing)."""
+        out = np.minimum(np.maximum(command, self.lo), self.hi)
+        self.note = None if not (out != command).any() else self._note(command, out)
+        return out
+
+    def _note(self, command, out):
+        k = int(np.argmax(np.abs(out - command)))
+        more = int(np.count_nonzero(out != command)) - 1
+        side = 'upper' if command[k] > out[k] else 'lower'
+        return (f'{self.interface} command of {self.names[k]} = {command[k]:.6g} {self.unit} '
+                f'clipped to its {side} limit {out[k]:.6g} {self.unit}'
+                + (f' (and {more} more joints)' if more > 0 else ''))
+
+    def refuse_step(self, command, q):
+        """Position interface: None when every joint of ``command`` is within
+        ``max_position_step`` of the measured ``q``, else the reason it is refused."""
+        if q is None or self.max_step == math.inf:
+            return None
+        d = np.abs(command - q)
+        if not d.max() > self.max_step:
+            return None
+        k = int(np.argmax(d))
+        return (f'position command of {self.names[k]} = {command[k]:.6g} rad is {d[k]:.4g} '
+                f'rad from its measured position {q[k]:.6g} rad, more than max_position_step '
+                f'{self.max_step:g} rad')
+
+    # -- with the measured state -----------------------------------------------------------
+    def velocity_band(self, q, dt):
+        """(v_lo, v_hi), rad/s: the velocities that stop each joint at its limits (above)."""
+        d_hi, d_lo = self.upper - self.margin - q, q - self.lower - self.margin
+        a2, t = 2.0 * self.deceleration, self.horizon * dt
+        v_hi = np.minimum(np.minimum(self.velocity, d_hi / t),
+                          np.sqrt(a2 * np.maximum(d_hi, 0.0)))
+        v_lo = np.minimum(np.minimum(self.velocity, d_lo / t),
+                          np.sqrt(a2 * np.maximum(d_lo, 0.0)))
+        return -v_lo, v_hi
+
+    def in_zone(self, q, v, dt):
+        """Per joint: within its stopping distance (plus one period at the velocity limit) of
+        a limit, or beyond its velocity limit."""
+        reach = self.stop_distance + self.velocity * self.horizon * dt
+        return ((self.upper - q < reach) | (q - self.lower < reach)
+                | (np.abs(v) > self.velocity))
+
+    def quiet_periods(self, q, dt):
+        """How many periods of ``dt`` pass before any joint, at its velocity limit, can enter
+        its braking zone (0: one is in it)."""
+        reach = self.stop_distance + self.velocity * self.horizon * dt
+        room = np.minimum(self.upper - q, q - self.lower) - reach
+        with np.errstate(invalid='ignore', divide='ignore'):
+            periods = np.min(room / (self.velocity * dt))
+        if not periods > 0:
+            return 0
+        return int(min(periods, 1e9))
+
+    def limit(self, command, q, v, dt):
+        """The command of a velocity or effort interface with the state-dependent rules
+        (above) applied, for the coming period ``dt`` s; position commands unchanged."""
+        if self.interface == 'velocity':
+            v_lo, v_hi = self.velocity_band(q, dt)
+            return np.minimum(np.maximum(command, v_lo), v_hi)
+        if self.interface != 'effort':
+            return command
+        if self.brake_gain is None:          # JointSaturationLimiter's rule
+            hi = np.where(((q >= self.upper) & (v >= 0)) | (v > self.velocity), 0.0, self.effort)
+            lo = np.where(((q <= self.lower) & (v <= 0)) | (v < -self.velocity), 0.0,
+                          -self.effort)
+            return np.minimum(np.maximum(command, lo), hi)
+        v_lo, v_hi = self.velocity_band(q, dt)
+        k = self.brake_gain
+        hi = np.minimum(np.maximum(k * (v_hi - v), -self.effort), self.effort)
+        lo = np.minimum(np.maximum(k * (v_lo - v), -self.effort), self.effort)
+        braked = np.minimum(np.maximum(command, lo), hi)
+        return np.where(self.in_zone(q, v, dt), braked, command)
+
+
+class CommandGuard:
+    """The contract's rules for commands, without ROS: ``check(data, now, q)`` -> the command
+    as a float array, or None (dropped: :attr:`reason` says why, :attr:`kind` is
+    'malformed' or 'refused'); ``timed_out(now)`` -> True once when ``timeout`` s passed since
+    the last valid command (or since the start).
+
+    With an ``envelope`` (:class:`JointEnvelope`) a well-formed command is also clipped to the
+    limits (accepted; :attr:`clipped` is the note, else None) and, on the position interface,
+    refused when it jumps more than ``max_position_step`` from the measured position ``q``.
+    A refused command is not valid: it does not reset the timeout. :meth:`counts` are the
+    totals for /diagnostics."""
+
+    def __init__(self, n, timeout, now=0.0, envelope=None):
         self.n = n
         self.timeout = timeout
+        self.envelope = envelope
         self.last_valid = now
         self.holding = True           # until the first valid command
         self._told = True             # the start counts as held: no timeout before it
-        self.reason = None
+        self.reason = self.kind = self.clipped = None
+        self.n_malformed = self.n_refused = self.n_clipped = 0
 
-    def check(self, data, now):
+    def check(self, data, now, q=None):
         data = np.asarray(data, dtype=float)
         if data.shape != (self.n,):
             self.reason = (f'size of input data ({data.size}) is not matching the expected '
                            f'size ({self.n})')
-            return None
-        if not np.isfinite(data).all():
-            self.reason = f'non-finite values {data.tolist()}'
-            return None
+            return self._drop('malformed')
+        env = self.envelope
+        self.clipped = None
+        if env is None or not env.inside(data):
+            if not np.isfinite(data).all():
+                self.reason = f'non-finite values {data.tolist()}'
+                return self._drop('malformed')
+            if env is not None:
+                data = env.saturate(data)
+                self.clipped = env.note
+        if env is not None:
+            refusal = env.refuse_step(data, q)
+            if refusal is not None:
+                self.reason = refusal
+                return self._drop('refused')
+            if self.clipped is not None:
+                self.n_clipped += 1
         self.last_valid = now
         self.holding = self._told = False
         return data
+
+    def _drop(self, kind):
+        self.kind = kind
+        self.clipped = None
+        if kind == 'malformed':
+            self.n_malformed += 1
+        else:
+            self.n_refused += 1
+        return None
 
     def timed_out(self, now):
         if self._told or now - self.last_valid <= self.timeout:
             return False
         self._told = self.holding = True
         return True
+
+    def counts(self):
+        """Totals for /diagnostics, by what happened to the command."""
+        return {'dropped commands (malformed)': self.n_malformed,
+                'refused commands (position step)': self.n_refused,
+                'clipped commands (beyond limits)': self.n_clipped}
 
 
 class JointDriver(Node):
@@ -151,7 +375,12 @@ class JointDriver(Node):
         self.p = declare_all(self, parameters)
         self.joints = list(self.p.joints)
         self.period = 1.0 / self.p.publish_rate
-        self.guard = CommandGuard(len(self.joints), self.p.command_timeout, self.now())
+        self.envelope = self.make_envelope()
+        self.guard = CommandGuard(len(self.joints), self.p.command_timeout, self.now(),
+                                  self.envelope)
+        self.state = None             # (q, qd, effort) of the last read()
+        self.command = None           # the last valid command (after the clip)
+        self.written = None           # the command last handed to write()
         self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
         # polled by the loop before each period (:meth:`poll_commands`); the executor, spun
         # between periods for the parameter services, may hand one over too
@@ -180,6 +409,15 @@ class JointDriver(Node):
         """Time of the driver's clock, s (the stamps of /joint_states); wall time here."""
         return time.time()
 
+    def make_envelope(self):
+        """The :class:`JointEnvelope` of the commands: the ``<limit>``s of the URDF
+        ``robot_description`` for ``joints`` and ``max_position_step``. A subclass that knows
+        its arm's dynamics may pass ``deceleration`` and ``brake_gain`` too."""
+        from robolab_ros.robots import resolve_urdf
+        limits = urdf_limits(resolve_urdf(self.p.robot_description), self.joints)
+        return JointEnvelope(self.joints, *limits, self.p.command_interface,
+                             self.p.max_position_step)
+
     def tick(self):
         """One period before the state is read (a simulated robot advances here)."""
 
@@ -195,18 +433,52 @@ class JointDriver(Node):
             self.on_command(taken[0])
 
     def on_command(self, raw):
-        """A command's bytes: written when valid, else dropped with one warning a second."""
-        command = self.guard.check(read_float64_array(raw), self.now())
+        """A command's bytes: clipped to the envelope and written when valid, else dropped
+        or refused with one warning a second."""
+        guard = self.guard
+        q = None
+        if self.envelope.interface == 'position':
+            q = (self.state or self.read())[0]
+        command = guard.check(read_float64_array(raw), self.now(), q)
         if command is None:
-            self.diag.add('dropped commands (malformed)')
-            self.get_logger().warn(f'dropped command: {self.guard.reason}',
-                                   throttle_duration_sec=1.0)
+            if guard.kind == 'refused':
+                self.get_logger().warn(f'refused command (holding the last valid one): '
+                                       f'{guard.reason}', throttle_duration_sec=1.0)
+            else:
+                self.get_logger().warn(f'dropped command: {guard.reason}',
+                                       throttle_duration_sec=1.0)
             return
+        if guard.clipped is not None:
+            self.get_logger().warn(guard.clipped, throttle_duration_sec=1.0)
         self.rate_commands.count()
+        self.command = command
+        self._write(command)
+
+    def _write(self, command):
+        """Velocity and effort commands go through the state-dependent limits first."""
+        if self.envelope.interface != 'position' and self.state is not None:
+            q, qd, _ = self.state
+            command = self.envelope.limit(command, np.asarray(q, float),
+                                          np.asarray(qd, float), self.period)
+        self.written = command
         self.write(command)
 
+    def enforce(self):
+        """Once a period, while a velocity or effort command acts: the state-dependent
+        limits with the state just read (a joint nearing a limit is slowed as it comes);
+        rewritten only when they change the command."""
+        if (self.guard.holding or self.envelope.interface == 'position'
+                or self.written is None):
+            return
+        q, qd, _ = self.state
+        limited = self.envelope.limit(self.command, np.asarray(q, float),
+                                      np.asarray(qd, float), self.period)
+        if not np.array_equal(limited, self.written):
+            self.written = limited
+            self.write(limited)
+
     def publish_state(self):
-        q, qd, effort = self.read()
+        q, qd, effort = self.state = self.read()
         sec, nanosec = divmod(int(round(self.now() * 1e9)), 1_000_000_000)
         self.js_pub.publish(self.js_writer.encode(sec, nanosec, q, qd, effort))
         self.rate_states.count()
@@ -214,12 +486,14 @@ class JointDriver(Node):
     def cycle(self):
         """One period: commands, the timeout rule, the robot's period, the state."""
         self.poll_commands()
+        self.guard.timeout = self.p.command_timeout          # a live parameter
         if self.guard.timed_out(self.now()):
             self.get_logger().warn(f'no valid command for {self.guard.timeout} s: holding '
                                    'position')
             self.hold()
         self.tick()
         self.publish_state()
+        self.enforce()
 
     def run(self, executor=None, keep_going=lambda: True):
         """Cycle every ``1 / publish_rate`` s of wall time until shutdown; parameter
@@ -242,7 +516,7 @@ class JointDriver(Node):
                 self.diag.add('late periods (skipped)')
 
     def _report(self):
-        extra = {'holding': self.guard.holding}
+        extra = {'holding': self.guard.holding, **self.guard.counts()}
         if self.guard.holding:
             return OK, 'holding position (no valid command)', extra
         age = self.now() - self.guard.last_valid
