@@ -141,6 +141,8 @@ def _cli(*args):
     (['launch', 'manipulator', '--set', 'manipulator_plant.time_step=-1'],
      ["'time_step'", '> 0']),
     (['launch', 'manipulator', '--duration', '0'], ['--duration']),
+    (['launch', 'manipulator', '--respawn', 'manipulator_plant'],
+     ['--respawn', "'manipulator_plant' is a plant"]),
 ])
 def test_cli_errors_exit_nonzero_with_one_line(args, fragments):
     r = _cli(*args)
