@@ -34,6 +34,7 @@ redone with twice the lead (up to four times). The math is
 import sys
 import time
 
+import numpy as np
 from geometry_msgs.msg import PoseArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -45,6 +46,7 @@ from robolab_ros.manipulator.model import RobotModel
 from robolab_ros.ros.params import (Param, ParameterError, declare_all, finite_list, one_of,
                                       positive)
 from robolab_ros.ros.joint_states import JointStateReader
+from robolab_ros.ros.log_throttle import KindThrottle
 from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros import conversions
 from robolab_ros.ros.diagnostics import OK, NodeDiagnostics
@@ -92,6 +94,7 @@ PARAMETERS = {
 
 BUSY_PERIOD_S = 0.005  # wall s between looks at the newest joint state while a path is handled
 LINGER_S = 2.0         # wall s the state subscription stays open after the last path
+MAX_STATE_AGE_S = 0.1  # wall s: a newer state is awaited before planning from an older one
 
 
 def generator_limits(p):
@@ -125,6 +128,7 @@ class TrajectoryGeneratorNode(Node):
         self.reader = JointStateReader(self.joints, self.get_logger())
         self.hand_over = HandOver(self.gen, self.joints, p.replan_lead_time)
         self.sent = None       # the (JointTrajectory, MultiDOFJointTrajectory) resent
+        self.rejections = KindThrottle()   # the same rejection repeated: one line a second
         self.waiting_logged = False
         self.jtc_pub = self.create_publisher(JointTrajectory, JOINT_TRAJECTORY, 10)
         self.ep_pub = self.create_publisher(MultiDOFJointTrajectory, ENDPOINT_TRAJECTORY, 10)
@@ -156,11 +160,24 @@ class TrajectoryGeneratorNode(Node):
         try:
             path = JointPath.checked(msg.joint_names, [pt.positions for pt in msg.points],
                                      self.joints, through=through)
+            self._check_limits(path)
         except PlanRejected as exc:
             what = 'via path' if through else 'joint path'
-            self.get_logger().error(f'rejected {what}: {exc}', throttle_duration_sec=1.0)
+            self.rejections(self.get_logger().error, f'rejected {what}: {exc}')
             return
         self._new_request(path)
+
+    def _check_limits(self, path):
+        """PlanRejected naming the first waypoint position outside the URDF's limits (a
+        via spline through 1e300 rad made scipy raise instead of the limit check)."""
+        col = [self.joints.index(x) for x in path.names]
+        lo, hi = self.model.lower[col], self.model.upper[col]
+        out = (path.rows < lo) | (path.rows > hi)
+        if out.any():
+            i, c = (int(x[0]) for x in np.nonzero(out))
+            raise PlanRejected(f'points[{i}].positions[{c}] ({path.names[c]}) = '
+                               f'{path.rows[i, c]:.6g} rad is outside its limits '
+                               f'[{lo[c]:.6g}, {hi[c]:.6g}] rad')
 
     def _on_via_path(self, msg):
         self._on_joint_path(msg, through=True)
@@ -175,7 +192,7 @@ class TrajectoryGeneratorNode(Node):
             poses = [conversions.pose_matrix(ps, f'poses[{i}]')
                      for i, ps in enumerate(msg.poses)]
         except InputError as exc:
-            self.get_logger().error(f'rejected Cartesian path: {exc}', throttle_duration_sec=1.0)
+            self.rejections(self.get_logger().error, f'rejected Cartesian path: {exc}')
             return
         self._new_request(PosePath(poses))
 
@@ -196,9 +213,10 @@ class TrajectoryGeneratorNode(Node):
         return self.reader.read(msg, velocity=False)
 
     def _poll(self):
-        """Busy tick: act on the newest joint state; LINGER_S of wall time after the last
-        path is handled, the timer ends and the subscription closes."""
-        state = self._newest_state()
+        """Busy tick: act on a joint state newer than the last; LINGER_S of wall time after
+        the last path is handled, the timer ends and the subscription closes."""
+        msg = self.state.take_new()
+        state = None if msg is None else self.reader.read(msg, velocity=False)
         if state is not None:
             self._act(self.hand_over.state(state[0], state[1], self._subscribed()))
         if self.hand_over.busy:
@@ -217,6 +235,11 @@ class TrajectoryGeneratorNode(Node):
             self.state.open()
             self.hand_over.stale()
         state = self._newest_state()
+        if state is not None and self.state.age() > MAX_STATE_AGE_S:
+            # no state for a while (a cut or congested link): planned from this one, the
+            # plan would start in the past; wait for the next
+            self.hand_over.stale()
+            state = None
         if state is not None:
             self.hand_over.observe(state[0], state[1])
         self._act(self.hand_over.request(path, self._subscribed()))
@@ -231,9 +254,11 @@ class TrajectoryGeneratorNode(Node):
             log.info(f'waiting for a subscriber of {JOINT_TRAJECTORY}')
             self.waiting_logged = True
         if step.rejected:
-            log.error(f'rejected path, the current motion continues: {step.rejected}')
+            self.rejections(log.error, f'rejected path, the current motion continues: '
+                                       f'{step.rejected}')
         if step.dropped:
-            log.error(f'{step.dropped}; the path is dropped, the current motion continues')
+            self.rejections(log.error, f'{step.dropped}; the path is dropped, the current '
+                                       'motion continues')
         if step.resend and self.sent is not None:
             for pub, msg in zip((self.jtc_pub, self.ep_pub), self.sent):
                 pub.publish(msg)

@@ -9,6 +9,7 @@ spins (it belongs to a hidden helper node of the same context), so DDS keeps onl
 sample and nothing runs in Python until :meth:`take` reads it.
 """
 
+import math
 import time
 
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -36,6 +37,8 @@ class LatestMessage:
         self._sub = None
         self._last = None
         self._fresh = False
+        self._taken_at = None    # time.monotonic() when the newest message was taken
+        self._count = 0          # messages taken (the newest of each take counts once)
 
     @property
     def fresh(self):
@@ -79,7 +82,21 @@ class LatestMessage:
         if fresh is not None:
             self._last = fresh
             self._fresh = True
+            self._taken_at = time.monotonic()
+            self._count += 1
         return self._last
+
+    def take_new(self):
+        """The newest message if one arrived since the last take, else None."""
+        before = self._count
+        msg = self.take()
+        return msg if self._count != before else None
+
+    def age(self):
+        """Wall seconds since the newest message was taken (inf before the first): how
+        stale :meth:`take`'s answer is when nothing newer came (a cut or congested link).
+        Exact to the caller's polling period."""
+        return math.inf if self._taken_at is None else time.monotonic() - self._taken_at
 
     def destroy(self):
         self._node.destroy_node()
