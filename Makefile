@@ -3,7 +3,7 @@
 PY := .venv/bin/python
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: setup demo test test-fast lint bench sample-bags clean-venv
+.PHONY: setup demo test test-fast lint bench soak fuzz sample-bags clean-venv
 
 setup:
 	@./tools/bootstrap.sh
@@ -24,6 +24,16 @@ lint: setup
 
 bench: setup
 	$(PY) -m bench
+
+# the manipulator graph at real time for 30 minutes, a random goal every 8 s, the recorder
+# on: memory, rate, answered fraction and goals over time (a benchmark, not a test)
+soak: setup
+	$(PY) -m bench.bench_soak --minutes 30
+
+# every input of every node of the three graphs fuzzed over DDS (the long run; make test runs
+# the bounded one, test/test_graph_fuzz.py); exits 1 on a crash or an unsafe command
+fuzz: setup
+	$(PY) -m tools.fuzz --log-dir out/fuzz
 
 # remake bags/manipulator and bags/vehicle (the first demo run of each graph)
 sample-bags: setup
