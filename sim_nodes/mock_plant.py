@@ -47,6 +47,7 @@ import os
 import sys
 
 import numpy as np
+import pinocchio as pin  # before the node exists: whoever finds its topics finds it running
 from rosgraph_msgs.msg import Clock
 
 from robolab_ros.errors import InputError
@@ -247,7 +248,6 @@ class LeadVehicle:
 def vehicle_geometry(urdf, steering, drive):
     """(wheelbase, steered track, rear track) in m from the URDF's joint origins at rest:
     the hinges' mean x ahead of the driven wheels' and the left-right distances."""
-    import pinocchio as pin
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
@@ -359,7 +359,7 @@ class MockVehicle(VehicleDriver):
 
     def _on_plan(self, msg):
         try:
-            self.lead.set_plan(*path_arrays(msg))
+            self.lead.set_plan(*path_arrays(msg, checked=True))
         except InputError as exc:
             self.get_logger().warn(f'ignored /plan for the lead vehicle: {exc}')
 
