@@ -387,7 +387,7 @@ def test_bad_bags_are_one_line_errors(tmp_path, capsys):
     (bag / 'metadata.yaml').write_text(meta)
     data = (bag / 'ok_0.mcap').read_bytes()
     (bag / 'ok_0.mcap').write_bytes(data[:len(data) // 2])  # truncated storage file
-    assert 'cannot be read' in _one_line_error(capsys, ['info', str(bag)])
+    assert 'is damaged at byte' in _one_line_error(capsys, ['info', str(bag)])
     (bag / 'ok_0.mcap').unlink()
     assert 'missing' in _one_line_error(capsys, ['play', str(bag)])
     (bag / 'metadata.yaml').unlink()

@@ -10,7 +10,12 @@ install accepts (metadata version 9, Jazzy's QoS format, Jazzy's file naming).
 - :mod:`~robolab_ros.bag.player` -- ``play``: recorded timing scaled by ``--rate``, recorded
   QoS (transient local stays latched), ``/clock``, remapping, waits for subscribers.
 - :mod:`~robolab_ros.bag.info` -- ``info``: like ``ros2 bag info``.
-- :mod:`~robolab_ros.bag.storage` -- the splitting writer and a checked reader.
+- :mod:`~robolab_ros.bag.storage` -- the splitting writer and a checked reader; the open
+  file is flushed every 0.5 s (:mod:`~robolab_ros.bag.flushing`), so a killed recorder loses
+  at most that.
+- :mod:`~robolab_ros.bag.reindex` -- ``reindex``: metadata.yaml and an unfinished MCAP file's
+  index rebuilt from the storage files (as ``ros2 bag reindex``), and the check of the storage
+  files ``info`` and ``play`` run first (a cut or damaged file is one error).
 - :mod:`~robolab_ros.bag.qos`, :mod:`~robolab_ros.bag.catalog` -- QoS rules, message types.
 - :mod:`~robolab_ros.bag.cli` -- ``main(argv) -> int`` behind ``robolab bag …`` and
   ``python -m robolab_ros.bag …``.

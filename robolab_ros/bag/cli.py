@@ -1,4 +1,5 @@
-"""Command line of the bag tools: ``robolab bag record|play|info …`` (thin over the modules).
+"""Command line of the bag tools: ``robolab bag record|play|info|reindex …`` (thin over the
+modules).
 
 ``main(argv) -> int`` never exits the interpreter: errors are one line on stderr and a
 non-zero code (2 for a bad command line, 1 for a bad bag, topic or type).
@@ -52,7 +53,7 @@ def _positive_float(text):
 
 
 def build_parser(prog='robolab bag'):
-    """The ``bag`` argument parser with ``record``, ``play`` and ``info`` sub-commands."""
+    """The ``bag`` argument parser with ``record``, ``play``, ``info``, ``reindex``."""
     parser = _Parser(prog=prog, description='Record, replay and inspect rosbag2 bags.')
     sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
 
@@ -107,11 +108,15 @@ def build_parser(prog='robolab bag'):
 
     inf = sub.add_parser('info', help='print what a bag holds')
     inf.add_argument('bag', metavar='BAG')
+
+    rei = sub.add_parser('reindex', help='rebuild metadata.yaml (and an unfinished file\'s '
+                                         'index) from the storage files, as after a crash')
+    rei.add_argument('bag', metavar='BAG')
     return parser
 
 
 def main(argv=None, prog='robolab bag'):
-    """Run ``bag record|play|info`` with ``argv`` (default ``sys.argv[1:]``); return the code."""
+    """Run ``bag record|play|info|reindex`` with ``argv`` (default ``sys.argv[1:]``); the code."""
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = build_parser(prog).parse_args(argv)
@@ -160,4 +165,11 @@ def _info(args):
     return 0
 
 
-_COMMANDS = {'record': _record, 'play': _play, 'info': _info}
+def _reindex(args):
+    from robolab_ros.bag.reindex import format_reindex, reindex
+
+    print(format_reindex(reindex(args.bag)))
+    return 0
+
+
+_COMMANDS = {'record': _record, 'play': _play, 'info': _info, 'reindex': _reindex}

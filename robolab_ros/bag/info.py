@@ -1,13 +1,16 @@
 """``bag info``: what a bag holds, like ``ros2 bag info`` (no rclpy needed).
 
 The numbers come from metadata.yaml, as ``ros2 bag info`` reads them; the storage files are
-opened too, so a missing or corrupt file is reported rather than listed as fine.
+checked too (every MCAP chunk's length and checksum, SQLite's quick check:
+:func:`robolab_ros.bag.reindex.check_storage_files`), so a missing, cut, damaged or unfinished
+file is one error rather than listed as fine.
 """
 
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from robolab_ros.bag.reindex import check_storage_files
 from robolab_ros.bag.storage import NO_MESSAGES_START, open_reader, read_metadata
 
 
@@ -45,6 +48,7 @@ class BagInfo:
 def bag_info(path):
     """The :class:`BagInfo` of bag directory ``path`` (raises BagError for a bad bag)."""
     meta = read_metadata(path)
+    check_storage_files(path, meta)
     reader = open_reader(path)
     try:
         qos = {c.topic: tuple(c.ext.offered_qos_profiles) for c in reader.connections}

@@ -27,7 +27,8 @@ from robolab_ros.bag import qos as bag_qos
 from robolab_ros.bag.catalog import import_message_type
 from robolab_ros.bag.errors import BagError
 from robolab_ros.bag.recorder import normalize_topic
-from robolab_ros.bag.storage import open_reader
+from robolab_ros.bag.reindex import check_storage_files
+from robolab_ros.bag.storage import open_reader, read_metadata
 
 CLOCK_TOPIC = '/clock'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
@@ -198,6 +199,7 @@ def play(options, out=None):
     """
     out = out or sys.stdout
     check_play_options(options)
+    check_storage_files(options.bag, read_metadata(options.bag))  # a damaged file: one error
     reader = open_reader(options.bag)
     try:
         if reader.message_count and options.start_offset * 1e9 >= reader.duration:

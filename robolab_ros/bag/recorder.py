@@ -23,6 +23,11 @@ made again with the QoS :func:`robolab_ros.bag.qos.adapt_request_to_offers` choo
 The recorder applies the project's Fast DDS profile (:mod:`robolab_ros.dds`) before its
 participant exists, unless the user set a profiles file.
 
+The open file is flushed to the disk every 0.5 s (:data:`robolab_ros.bag.storage.FLUSH_PERIOD_S`):
+a recorder killed with SIGKILL loses at most the messages of the last flush period, and
+``robolab bag reindex BAG`` makes the rest readable. A write that fails (disk full) stops the
+recording with one ``error:`` line naming the file and the cause, exit code 1.
+
 SIGINT and SIGTERM only shut the rclpy context down (no ``KeyboardInterrupt`` that could land
 in the middle of a write); the spin loop returns, the bag is closed and metadata.yaml written,
 and the per-topic received and written counts are printed. This is what a launcher relies on:
@@ -261,7 +266,10 @@ def record(options, out=None):
         close_error = None
         try:
             files = writer.close()
-        except Exception as exc:  # noqa: BLE001 - e.g. disk full: say so, keep finished files
+        except BagError as exc:  # the disk is full: the message says which file, what to do
+            close_error = str(exc)
+            files = list(writer.files)
+        except Exception as exc:  # noqa: BLE001 - say so, keep finished files
             close_error = f'closing {writer.path} failed ({type(exc).__name__}: {exc}); ' \
                           f'its finished files are kept'
             files = list(writer.files)
@@ -309,8 +317,13 @@ def record_command(output, topics=(), all_topics=False, regex='', exclude='', st
 
 
 def _print_summary(out, writer, node, files, selector):
-    print(f'bag closed: {writer.path} ({writer.storage}, {len(files)} file'
-          f'{"s" if len(files) != 1 else ""}, {writer.message_count} messages)', file=out)
+    if writer.failure is None:
+        print(f'bag closed: {writer.path} ({writer.storage}, {len(files)} file'
+              f'{"s" if len(files) != 1 else ""}, {writer.message_count} messages)', file=out)
+    else:
+        print(f'bag not closed: {writer.path} ({writer.storage}, {len(files)} finished file'
+              f'{"s" if len(files) != 1 else ""}; the open file stays as last flushed)',
+              file=out)
     for topic, received, written in zip(writer.topics, node.received, node.written):
         print(f'  {topic.name}: received {received}, written {written}', file=out)
     if node.unclocked:

@@ -82,6 +82,8 @@ class RecorderNode(Node):
         for typed in self._options.types:
             self._subscribe_typed(typed)
         self.create_timer(self._options.polling_interval, self.discover, clock=steady)
+        # what arrived reaches the disk within a flush period even when messages pause
+        self.create_timer(self._writer.flush_period_s, self.flush, clock=steady)
         self._fast = None
         if self._waiting():
             self._fast = self.create_timer(min(FAST_DISCOVERY_PERIOD_S,
@@ -276,6 +278,9 @@ class RecorderNode(Node):
                     self.unclocked += stamp == 0
             try:
                 write(topic_id, stamp, data)
+            except BagError as exc:  # the disk is full, or an I/O error: says which file
+                self.fail(str(exc))
+                return
             except Exception as exc:  # noqa: BLE001 - reported, bag closed
                 self.fail(f'writing {self._writer.topics[topic_id].name} failed: '
                           f'{type(exc).__name__}: {exc}')
@@ -290,6 +295,15 @@ class RecorderNode(Node):
         if not self._add_to_bag(typed.name, typed.msgtype, publishers, request, slot):
             return None
         return slot[0]
+
+    def flush(self):
+        """Write what the open file holds in memory to the disk (a steady timer)."""
+        if self.failure is not None or not self.context.ok():
+            return
+        try:
+            self._writer.flush()
+        except BagError as exc:
+            self.fail(str(exc))
 
     def fail(self, text):
         """Stop recording because of ``text`` (the bag is still closed cleanly)."""

@@ -5,11 +5,18 @@ rosbags writes one storage file per bag and no splitting, so :class:`BagWriter` 
 them) and writes the bag's ``metadata.yaml`` itself, in the version-9 form Jazzy's rosbag2
 writes: ``offered_qos_profiles`` as a YAML list of profiles with policy names
 (``reliable``, ``transient_local``, …), ``type_description_hash``, per-file entries and
-``ros_distro``. The metadata is rewritten after every finished file, so a recorder killed
-with SIGKILL still leaves a readable bag of its finished files.
+``ros_distro``. The metadata is rewritten after every finished file.
+
+The open file is flushed every ``flush_period_s`` (0.5 s by default; :mod:`.flushing`): a
+recorder killed with SIGKILL, or stopped by a full disk, leaves its finished files, a
+metadata.yaml of them, and the open file (``BAG/BAG_N/BAG_N.mcap``) holding every message up
+to its last flush; ``robolab bag reindex BAG`` (:mod:`robolab_ros.bag.reindex`) makes the
+whole of it readable.
 """
 
+import os
 import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +28,10 @@ MCAP_RECORD_OVERHEAD = 31 + 16  # a message record's header + its message-index 
 FILE_OVERHEAD = 1500  # header, footer, indexes, statistics and metadata of one file
 MIN_SPLIT_SIZE = 86016  # rosbag2's minimum --max-bag-size (sqlite3 plugin), used for both
 NO_MESSAGES_START = 2**63 - 1  # starting time rosbags/rosbag2 write for an empty bag
+FLUSH_PERIOD_S = 0.5  # the open file reaches the disk at least this often (steady clock)
+RESERVE_NAME = '.reserve'  # disk space held for the index of a file cut short by a full disk
+RESERVE_BASE = 32768  # + the topics' definitions and ~130 B per chunk written (MCAP summary)
+RESERVE_PER_CHUNK = 160
 
 
 def check_storage(storage):
@@ -84,10 +95,18 @@ class BagWriter:
         message; 0 = never.
     ros_distro : str
         Written as ``ros_distro``; default ``jazzy``, the distro whose format this is.
+    flush_period_s : float
+        Seconds (steady clock) between two flushes of the open file to the disk, checked at
+        every write; a caller whose messages may pause calls :meth:`flush` on a timer too. What
+        is flushed survives a SIGKILL.
+
+    A failed write (disk full, I/O error) raises one :class:`BagError` naming the file and the
+    cause and sets :attr:`failure`; the writer then writes nothing more, and :meth:`close`
+    leaves the open file as it is on disk, for ``robolab bag reindex``.
     """
 
     def __init__(self, path, storage='mcap', max_bag_size=0, max_bag_duration_ns=0,
-                 ros_distro=None):
+                 ros_distro=None, flush_period_s=FLUSH_PERIOD_S):
         self.path = Path(path)
         self.storage = check_storage(storage)
         if max_bag_size < 0 or max_bag_duration_ns < 0:
@@ -97,8 +116,15 @@ class BagWriter:
             raise BagError(f'max bag size {max_bag_size} B is below the minimum '
                            f'{MIN_SPLIT_SIZE} B (every file repeats the message definitions '
                            'and the QoS of all topics)')
+        if not flush_period_s > 0:
+            raise BagError(f'flush period must be > 0 s; got {flush_period_s}')
         if self.path.exists():
             raise BagError(f'{self.path} exists already; not overwriting it')
+        self.flush_period_s = float(flush_period_s)
+        self.failure = None
+        self._next_flush = 0.0
+        self._reserve = None
+        self._reserved = 0
         self.max_bag_size = int(max_bag_size)
         self.max_bag_duration_ns = int(max_bag_duration_ns)
         self.ros_distro = ros_distro or 'jazzy'
@@ -116,50 +142,130 @@ class BagWriter:
             raise BagError(f'{self.path} exists already; not overwriting it') from None
         except OSError as exc:
             raise BagError(f'cannot create bag directory {self.path}: {exc.strerror}') from None
-        self._start_segment()
+        try:
+            self._start_segment()
+            self._reserve = open(self.path / RESERVE_NAME, 'wb')  # noqa: SIM115 - kept open
+            self._grow_reserve()
+        except OSError as exc:
+            raise BagError(f'cannot create the first file of bag {self.path}: '
+                           f'{exc.strerror or exc}') from None
         return self
 
     def add_topic(self, name, msgtype, msgdef, rihs01, offered_qos=()):
         """Register a topic; returns its id for :meth:`write`."""
+        self._check_usable()
         if name in self._ids:
             raise BagError(f'topic {name} is already in bag {self.path}')
+        topic = TopicRecord(name, msgtype, msgdef, rihs01, list(offered_qos))
+        try:
+            conn = self._add_connection(self._segment.writer, topic)
+        except OSError as exc:
+            self._fail(exc)
         self._ids[name] = len(self.topics)
-        self.topics.append(TopicRecord(name, msgtype, msgdef, rihs01, list(offered_qos)))
-        self._segment.connections.append(self._add_connection(self._segment.writer,
-                                                              self.topics[-1]))
+        self.topics.append(topic)
+        self._segment.connections.append(conn)
         self._segment.record.size_estimate += _definition_size(self.topics[-1])
         return self._ids[name]
 
     def write(self, topic_id, timestamp_ns, data):
         """Append one serialized (CDR) message with bag time ``timestamp_ns``."""
+        self._check_usable()
         rec = self._segment.record
-        if rec.message_count and self._full(rec, timestamp_ns):
-            self._finish_segment()
-            self._write_metadata()
-            self._start_segment()
-            rec = self._segment.record
-        self._segment.writer.write(self._segment.connections[topic_id], timestamp_ns, data)
+        try:
+            if rec.message_count and self._full(rec, timestamp_ns):
+                self._finish_segment()
+                self._write_metadata()
+                self._start_segment()
+                rec = self._segment.record
+            self._segment.writer.write(self._segment.connections[topic_id], timestamp_ns, data)
+        except OSError as exc:
+            self._fail(exc)
         rec.message_count += 1
         rec.start_ns = min(rec.start_ns, timestamp_ns)
         rec.end_ns = max(rec.end_ns, timestamp_ns)
         rec.size_estimate += len(data) + MCAP_RECORD_OVERHEAD
         self.topics[topic_id].message_count += 1
+        if time.monotonic() >= self._next_flush:
+            self.flush()
+
+    def flush(self):
+        """Write what the open file holds in memory to the disk (it then survives a SIGKILL)."""
+        self._check_usable()
+        self._next_flush = time.monotonic() + self.flush_period_s
+        try:
+            self._segment.writer.storage.flush()
+            self._grow_reserve()
+        except OSError as exc:
+            self._fail(exc)
+
+    def _grow_reserve(self):
+        """Hold disk space for what ``bag reindex`` writes when a full disk stops the
+        recording: the summary of the open file (its definitions, one chunk index per flush)
+        and metadata.yaml. Released when the writer closes or fails."""
+        if self._reserve is None:
+            return
+        storage = self._segment.writer.storage
+        need = (RESERVE_BASE + sum(2 * _definition_size(t) for t in self.topics)
+                + RESERVE_PER_CHUNK * (len(getattr(storage, 'chunks', ())) + 1))
+        if need > self._reserved:
+            need += need // 4  # grow in steps, not at every flush
+            os.posix_fallocate(self._reserve.fileno(), 0, need)
+            self._reserved = need
+
+    def _release_reserve(self):
+        reserve, self._reserve = self._reserve, None
+        if reserve is not None:
+            reserve.close()
+            (self.path / RESERVE_NAME).unlink(missing_ok=True)
 
     def close(self):
         """Finish the current file and write metadata.yaml; returns the file records.
 
-        Closing a closed (or never opened) writer does nothing.
+        Closing a closed (or never opened) writer does nothing; after a :attr:`failure` the
+        open file is left as it is (see :meth:`abort`).
         """
+        if self.failure is not None:
+            self.abort()
         if self._segment is not None:
-            self._finish_segment()
-            self._write_metadata()
+            self._release_reserve()  # its space is for the summary and metadata written now
+            try:
+                self._finish_segment()
+                self._write_metadata()
+            except OSError as exc:
+                self._fail(exc)
         return list(self.files)
 
     def abort(self):
-        """Give up on the current file (the bag keeps its finished files and metadata)."""
+        """Give up on the current file: it stays on disk as last flushed (the bag keeps its
+        finished files and their metadata; ``robolab bag reindex`` recovers the rest)."""
         seg, self._segment = self._segment, None
+        self._release_reserve()
         if seg is not None:
-            seg.writer.abort()
+            try:
+                seg.writer.abort()
+            except Exception:  # noqa: BLE001, S110 - the file is closed either way
+                pass
+
+    @property
+    def open_file(self):
+        """Path of the file being written (None when closed)."""
+        seg = self._segment
+        return seg.directory / seg.record.path if seg is not None else None
+
+    def _check_usable(self):
+        if self.failure is not None:
+            raise BagError(self.failure)
+        if self._segment is None:
+            raise BagError(f'bag {self.path} is not open')
+
+    def _fail(self, exc):
+        """Record an OSError of the storage as the writer's failure and raise it as BagError."""
+        where = self.open_file or self.path / 'metadata.yaml'
+        self.failure = (f'{exc.strerror or exc} (errno {exc.errno}) while writing {where}; '
+                        f'recording stopped. The bag keeps what reached the disk: '
+                        f'`robolab bag reindex {self.path}` makes it readable')
+        self.abort()
+        raise BagError(self.failure) from None
 
     @property
     def message_count(self):
@@ -172,12 +278,16 @@ class BagWriter:
                     and timestamp_ns - rec.start_ns >= self.max_bag_duration_ns)
 
     def _start_segment(self):
-        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2 import StoragePlugin
+
+        from robolab_ros.bag.flushing import FlushingWriter
 
         name = f'{self.path.name}_{len(self.files)}'
         plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
-        writer = Writer(self.path / name, version=METADATA_VERSION, storage_plugin=plugin)
+        writer = FlushingWriter(self.path / name, version=METADATA_VERSION,
+                                storage_plugin=plugin)
         writer.open()
+        self._next_flush = time.monotonic() + self.flush_period_s
         seg = _Segment(writer, self.path / name, FileRecord(name + STORAGE_SUFFIX[self.storage]))
         seg.connections = [self._add_connection(writer, t) for t in self.topics]
         seg.record.size_estimate = FILE_OVERHEAD + sum(_definition_size(t) for t in self.topics)
@@ -190,8 +300,9 @@ class BagWriter:
                                      offered_qos_profiles=topic.offered_qos)
 
     def _finish_segment(self):
-        seg, self._segment = self._segment, None
+        seg = self._segment
         seg.writer.close()
+        self._segment = None
         target = self.path / seg.record.path
         (seg.directory / seg.record.path).replace(target)
         (seg.directory / 'metadata.yaml').unlink(missing_ok=True)
@@ -201,46 +312,60 @@ class BagWriter:
     # -- metadata -----------------------------------------------------------------------------
     def metadata(self):
         """The metadata.yaml content (a dict); called when no file is open."""
-        from rosbags.rosbag2.metadata import dump_qos_v9
-
-        counted = [f for f in self.files if f.message_count]
-        start = min((f.start_ns for f in counted), default=NO_MESSAGES_START)
-        end = max((f.end_ns for f in counted), default=0)
-        total = sum(f.message_count for f in self.files)
-        return {'rosbag2_bagfile_information': {
-            'version': METADATA_VERSION,
-            'storage_identifier': self.storage,
-            'duration': {'nanoseconds': max(0, end - start) if total else 0},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': total,
-            'topics_with_message_count': [
-                {'topic_metadata': {'name': t.name, 'type': t.msgtype,
-                                    'serialization_format': 'cdr',
-                                    'offered_qos_profiles': dump_qos_v9(t.offered_qos),
-                                    'type_description_hash': t.rihs01},
-                 'message_count': t.message_count}
-                for t in self.topics],
-            'compression_format': '',
-            'compression_mode': '',
-            'relative_file_paths': [f.path for f in self.files],
-            'files': [{'path': f.path,
-                       'starting_time': {'nanoseconds_since_epoch': f.start_ns},
-                       'duration': {'nanoseconds': f.duration_ns},
-                       'message_count': f.message_count} for f in self.files],
-            'custom_data': None,
-            'ros_distro': self.ros_distro,
-        }}
+        return bag_metadata(self.storage, self.topics, self.files, self.ros_distro)
 
     def _write_metadata(self):
-        """Write metadata.yaml atomically (libyaml: ruamel takes ~50 ms for a split bag's)."""
-        import yaml
+        write_metadata(self.path, self.metadata())
 
-        dumper = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
-        text = yaml.dump(self.metadata(), Dumper=dumper, sort_keys=False,
-                         default_flow_style=False, width=4096)
-        tmp = self.path / 'metadata.yaml.tmp'
-        tmp.write_text(text, 'utf8')
-        tmp.replace(self.path / 'metadata.yaml')
+
+def bag_metadata(storage, topics, files, ros_distro='jazzy'):
+    """The metadata.yaml dict (version 9, as Jazzy writes it) of these topics and files.
+
+    ``topics`` are :class:`TopicRecord` (counts over the whole bag), ``files`` are
+    :class:`FileRecord` in order.
+    """
+    from rosbags.rosbag2.metadata import dump_qos_v9
+
+    counted = [f for f in files if f.message_count]
+    start = min((f.start_ns for f in counted), default=NO_MESSAGES_START)
+    end = max((f.end_ns for f in counted), default=0)
+    total = sum(f.message_count for f in files)
+    return {'rosbag2_bagfile_information': {
+        'version': METADATA_VERSION,
+        'storage_identifier': storage,
+        'duration': {'nanoseconds': max(0, end - start) if total else 0},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': total,
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': t.name, 'type': t.msgtype,
+                                'serialization_format': 'cdr',
+                                'offered_qos_profiles': dump_qos_v9(t.offered_qos),
+                                'type_description_hash': t.rihs01},
+             'message_count': t.message_count}
+            for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [f.path for f in files],
+        'files': [{'path': f.path,
+                   'starting_time': {'nanoseconds_since_epoch': f.start_ns},
+                   'duration': {'nanoseconds': f.duration_ns},
+                   'message_count': f.message_count} for f in files],
+        'custom_data': None,
+        'ros_distro': ros_distro,
+    }}
+
+
+def write_metadata(path, metadata):
+    """Write ``metadata`` to ``path``/metadata.yaml atomically (libyaml: ruamel takes ~50 ms
+    for a split bag's)."""
+    import yaml
+
+    dumper = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+    text = yaml.dump(metadata, Dumper=dumper, sort_keys=False, default_flow_style=False,
+                     width=4096)
+    tmp = Path(path) / 'metadata.yaml.tmp'
+    tmp.write_text(text, 'utf8')
+    tmp.replace(Path(path) / 'metadata.yaml')
 
 
 def _definition_size(topic):
@@ -267,7 +392,7 @@ def read_metadata(path):
     if not meta.is_file():
         files = sorted(p.name for p in path.rglob('*') if p.suffix in ('.mcap', '.db3'))
         hint = (f' (storage files {", ".join(files)} without metadata: an unfinished '
-                'recording)' if files else '')
+                f'recording; `robolab bag reindex {path}` rebuilds it)' if files else '')
         raise BagError(f'bag {path} has no metadata.yaml{hint}')
     try:
         info = YAML(typ='safe').load(meta.read_text('utf8'))['rosbag2_bagfile_information']
