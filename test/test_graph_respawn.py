@@ -59,6 +59,13 @@ class Run:
                                   ','.join(nodes), '--respawn-delay', str(DELAY)], graph_env(d),
                                  log_path=os.environ.get('RESPAWN_LOG'))
         self.goal_pub = self.probe.publisher(JointState, GOAL_JOINTS)
+        try:
+            self._wait_up(d)
+        except BaseException:
+            self.close()      # the test's finally never sees a Run that failed to start
+            raise
+
+    def _wait_up(self, d):
         # the plant publishes its t = 0 state while it waits for the graph: wait for the start
         assert self.launched.wait_line('graph ready after', 120), self.out()
         assert wait_for(lambda: len(self.probe.messages('/joint_states')) > 10, 60), self.out()
