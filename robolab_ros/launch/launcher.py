@@ -20,7 +20,8 @@ Behaviour (INTERFACES.md, "Launcher behaviour"):
   per node and the exit code.
 
 Exit code: 0 after a clean run; 1 when ``--exit-on-failure`` stopped the graph; 3 when a node
-exited with a non-zero code during the run (the others kept running); 2 for bad arguments.
+exited with a non-zero code during the run (the others kept running; also when it was
+respawned: the run had a death, the summary line says it came back); 2 for bad arguments.
 """
 
 import argparse
