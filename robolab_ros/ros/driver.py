@@ -198,6 +198,8 @@ class JointEnvelope:
                                  'allowed: > 0 rad (.inf: no step check)')
         self.max_step = float(max_position_step) if interface == 'position' else math.inf
         self.deceleration = arr(deceleration, math.inf)
+        # 2 a, finite (1e300 for none): sqrt(2 a d) is 0 at d = 0, never inf * 0 = NaN
+        self._a2 = np.minimum(2.0 * self.deceleration, 1e300)
         self.brake_gain = None if brake_gain is None else arr(brake_gain, 0.0)
         self.horizon = float(horizon)
         self.margin = float(margin)
@@ -249,7 +251,7 @@ class JointEnvelope:
     def velocity_band(self, q, dt):
         """(v_lo, v_hi), rad/s: the velocities that stop each joint at its limits (above)."""
         d_hi, d_lo = self.upper - self.margin - q, q - self.lower - self.margin
-        a2, t = 2.0 * self.deceleration, self.horizon * dt
+        a2, t = self._a2, self.horizon * dt
         v_hi = np.minimum(np.minimum(self.velocity, d_hi / t),
                           np.sqrt(a2 * np.maximum(d_hi, 0.0)))
         v_lo = np.minimum(np.minimum(self.velocity, d_lo / t),
