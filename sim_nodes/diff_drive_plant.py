@@ -7,8 +7,10 @@ Mirrors ros2_controllers' diff_drive_controller (INTERFACES.md "Vehicle"):
   (9.19), phi_dot_A = (v - l omega) / r (left), phi_dot_B = (v + l omega) / r (right)
   (:func:`~robolab_ros.vehicle.wheels.diff_drive_inverse`, l = ``wheel_separation`` / 2); the
   husky's two wheels of a side get the same rate (velocity control, ``max_wheel_torque``). A
-  command with NaN/inf is dropped with a throttled warning; after ``command_timeout`` (0.5 s
-  of sim time) without a valid one the wheels stop.
+  command with NaN/inf is dropped with a throttled warning; |v| > ``max_speed`` and
+  |omega| > ``max_yaw_rate`` are clipped with a throttled warning (diff_drive_controller's
+  ``linear.x.max_velocity`` / ``angular.z.max_velocity``; 1.0 m/s is the husky's top speed);
+  after ``command_timeout`` (0.5 s of sim time) without a valid one the wheels stop.
 - ``/odom`` (nav_msgs/Odometry, ``odom`` -> ``base_link``, at ``odom_rate``): wheel-encoder
   odometry with (9.19), integrated exactly per arc from the mean encoder angle of each side
   (:class:`~robolab_ros.vehicle.wheels.DiffDriveOdometry`); the twist is its v and omega.
@@ -90,9 +92,18 @@ class DiffDrivePlant(WheeledPlant):
     def _on_cmd_vel(self, msg):
         v, w = msg.twist.linear.x, msg.twist.angular.z
         if not (math.isfinite(v) and math.isfinite(w)):
+            self.diag.add('dropped cmd_vel (non-finite)')
             self.get_logger().warn(f'dropped cmd_vel: non-finite linear.x = {v}, angular.z = '
                                    f'{w}', throttle_duration_sec=1.0)
             return
+        for name, value, limit, unit in (('linear.x', v, self.p.max_speed, 'm/s'),
+                                         ('angular.z', w, self.p.max_yaw_rate, 'rad/s')):
+            if abs(value) > limit:
+                self.diag.add(f'clipped cmd_vel ({name})')
+                self.get_logger().warn(f'cmd_vel {name} = {value:.3f} {unit} clipped to '
+                                       f'+-{limit} {unit}', throttle_duration_sec=1.0)
+        v = min(max(v, -self.p.max_speed), self.p.max_speed)
+        w = min(max(w, -self.p.max_yaw_rate), self.p.max_yaw_rate)
         self.v, self.omega = v, w
         self.last_valid_step = self.step_count
         self.dirty = True

@@ -145,6 +145,10 @@ DIFF_DRIVE_PLANT = {
     'wheel_separation': Param(0.5708, 'distance between left and right wheels, 2 l of (9.19), m',
                               positive),
     'max_wheel_torque': Param(100.0, 'wheel motor torque limit, N m', positive),
+    'max_speed': Param(1.0, "linear.x limit, m/s (the husky's top speed; larger commands are "
+                       'clipped, logged)', positive),
+    'max_yaw_rate': Param(2.0, 'angular.z limit, rad/s (larger commands are clipped, logged)',
+                          positive),
     'lateral_friction_ratio': Param(0.1, 'sideways / rolling friction of the wheel contacts '
                                     '(anisotropic; a skid-steer turns by sliding its wheels)',
                                     positive),

@@ -58,7 +58,8 @@ from robolab_ros.ros.qos import CLOCK_QOS, PLAN_QOS
 from robolab_ros.ros.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD_VEHICLE,
                                     ODOM, PLAN, VEHICLE_JOINT_STATES)
 from robolab_ros.robots import pybullet_data_path, resolve_urdf
-from robolab_ros.vehicle.bicycle import ackermann_wheel_angles, steer_from_yaw_rate
+from robolab_ros.ros.driver import bicycle_command
+from robolab_ros.vehicle.bicycle import ackermann_wheel_angles
 from robolab_ros.vehicle.path import PathTracker
 from robolab_ros.vehicle.planning import path_from_poses, point_in_body
 from sim_nodes.parameters import VEHICLE_PLANT
@@ -284,20 +285,19 @@ class VehiclePlant(WheeledPlant):
     def _on_reference(self, msg):
         u, omega = msg.twist.linear.x, msg.twist.angular.z
         if not (math.isfinite(u) and math.isfinite(omega)):
+            self.diag.add('dropped references (non-finite)')
             self.get_logger().warn(f'dropped reference: non-finite linear.x = {u}, angular.z = '
                                    f'{omega}', throttle_duration_sec=1.0)
             return
-        if abs(u) > self.p.max_speed:
-            self.get_logger().warn(f'reference linear.x = {u:.3f} m/s clipped to '
-                                   f'+-{self.p.max_speed} m/s', throttle_duration_sec=1.0)
-            u = math.copysign(self.p.max_speed, u)
-        delta = steer_from_yaw_rate(omega, u, self.wheelbase, V_MIN) if abs(u) >= V_MIN \
-            else self.delta
-        if abs(delta) > self.p.max_steer:
-            self.get_logger().warn(f'reference steering atan(omega L / u) = {delta:.3f} rad '
-                                   f'(angular.z = {omega:.3f} rad/s at {u:.3f} m/s) clipped to '
-                                   f'+-{self.p.max_steer} rad', throttle_duration_sec=1.0)
-            delta = math.copysign(self.p.max_steer, delta)
+        # the envelope of the car driver base class: speed and steering angle clipped
+        u, delta, notes = bicycle_command(u, omega, self.delta, self.wheelbase,
+                                          self.p.max_speed, self.p.max_steer, V_MIN)
+        if 'speed' in notes:
+            self.diag.add('clipped references (speed)')
+            self.get_logger().warn(notes['speed'], throttle_duration_sec=1.0)
+        if 'steer' in notes:
+            self.diag.add('clipped references (steering)')
+            self.get_logger().warn(notes['steer'], throttle_duration_sec=1.0)
         self.speed, self.delta = u, delta
         self.last_valid_step = self.step_count
         self.dirty = True

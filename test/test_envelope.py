@@ -202,3 +202,37 @@ def test_mock_driver_takes_commands_through_the_envelope():
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def test_wheeled_plants_clip_speed_and_steering_and_count_it():
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from sim_nodes.diff_drive_plant import DiffDrivePlant
+    from sim_nodes.vehicle_plant import VehiclePlant
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=0)
+    nodes = []
+    try:
+        husky = DiffDrivePlant(context=ctx)
+        car = VehiclePlant(context=ctx)
+        nodes += [husky, car]
+        msg = TwistStamped()
+        msg.twist.linear.x, msg.twist.angular.z = -5.0, 3.0        # husky: 1 m/s, 2 rad/s
+        husky._on_cmd_vel(msg)
+        assert (husky.v, husky.omega) == (-1.0, 2.0)
+        assert husky.diag.counts == {'clipped cmd_vel (linear.x)': 1,
+                                     'clipped cmd_vel (angular.z)': 1}
+        # the racecar (L = 0.325 m): 10 m/s -> max_speed 5; omega 20 rad/s at 5 m/s asks
+        # atan(20 * 0.325 / 5) = 0.915 rad -> max_steer 0.6
+        msg.twist.linear.x, msg.twist.angular.z = 10.0, 20.0
+        car._on_reference(msg)
+        assert car.speed == 5.0 and car.delta == 0.6
+        assert car.diag.counts == {'clipped references (speed)': 1,
+                                   'clipped references (steering)': 1}
+        msg.twist.linear.x = math.nan
+        car._on_reference(msg)
+        assert car.speed == 5.0 and car.diag.counts['dropped references (non-finite)'] == 1
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
