@@ -41,10 +41,10 @@ WRITER = r'''
 import sys, time
 from robolab_ros.bag.catalog import MessageCatalog
 from robolab_ros.bag.storage import BagWriter
-out, storage, period = sys.argv[1], sys.argv[2], float(sys.argv[3])
+out, storage, period, split_ns = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
 catalog = MessageCatalog()
 store = catalog.typestore
-writer = BagWriter(out, storage, flush_period_s=period).open()
+writer = BagWriter(out, storage, flush_period_s=period, max_bag_duration_ns=split_ns).open()
 tid = writer.add_topic('/n', 'std_msgs/msg/Int32', *catalog.definition('std_msgs/msg/Int32'))
 Int32 = store.types['std_msgs/msg/Int32']
 i = 0
@@ -145,12 +145,13 @@ def record_while_talking(rec, bag, env, stream, until):
 
 
 # -- SIGKILL ------------------------------------------------------------------------------------
-@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+@pytest.mark.parametrize('storage,split_s', [('mcap', 0), ('sqlite3', 0), ('mcap', 0.3)])
 def test_writer_killed_with_sigkill_is_readable_after_reindex_up_to_its_last_flush(
-        tmp_path, capsys, storage):
+        tmp_path, capsys, storage, split_s):
     period = 0.5
     bag = tmp_path / 'killed'
-    proc = subprocess.Popen([sys.executable, '-c', WRITER, str(bag), storage, str(period)],
+    proc = subprocess.Popen([sys.executable, '-c', WRITER, str(bag), storage, str(period),
+                             str(int(split_s * 1e9))],
                             stdout=subprocess.PIPE, text=True, start_new_session=True)
     written = {}
     try:
@@ -168,7 +169,12 @@ def test_writer_killed_with_sigkill_is_readable_after_reindex_up_to_its_last_flu
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(10)
     assert proc.returncode == -signal.SIGKILL
-    assert 'reindex' in one_line_error(capsys, ['info', str(bag)])  # no metadata.yaml yet
+    if split_s:  # the finished files are listed, the open one is named as not listed
+        before = ok(capsys, ['info', str(bag)])
+        assert 'Not listed:        killed_' in before and 'reindex' in before, before
+        assert bag_info(bag).message_count < len(written)
+    else:
+        assert 'reindex' in one_line_error(capsys, ['info', str(bag)])  # no metadata.yaml yet
     out = ok(capsys, ['reindex', str(bag)])
     assert 'unfinished' in out, out
     readable = independent_ints(bag, storage)
@@ -181,9 +187,11 @@ def test_writer_killed_with_sigkill_is_readable_after_reindex_up_to_its_last_flu
     assert [s for s, _ in via_rosbags] == [written[i] for i in range(n)]
     info = bag_info(bag)
     assert info.message_count == n and info.topics[0].message_count == n
+    assert not info.unlisted and len(info.files) >= (4 if split_s else 1)
     window = (written[last] - written[n - 1]) / 1e9
-    print(f'\n{storage}: SIGKILL after {last + 1} writes; {n} readable after reindex; lost '
-          f'{last + 1 - n} = the last {window:.3f} s (flush period {period} s)')
+    print(f'\n{storage}{" split" if split_s else ""}: SIGKILL after {last + 1} writes; {n} '
+          f'readable after reindex; lost {last + 1 - n} = the last {window:.3f} s (flush '
+          f'period {period} s)')
     assert window < period + 0.5, (n, last)  # one flush period (+ scheduling, loaded host)
 
 
@@ -205,16 +213,12 @@ def test_recorder_killed_with_sigkill_mid_run_is_readable_after_reindex(tmp_path
     assert rc == -signal.SIGKILL, out
     assert 'reindex' in one_line_error(capsys, ['info', str(bag)])
     assert 'unfinished' in ok(capsys, ['reindex', str(bag)])
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    with open(bag / 'rec_0.mcap', 'rb') as f:
-        decoded = [(m.log_time, d) for _, _, m, d in make_reader(
-            f, validate_crcs=True, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
-    first = [round(d.position[0]) for _, d in decoded]
+    decoded = joint_states(bag, 'mcap')
+    first = [round(d.position[0]) for d in decoded]
     assert first == list(range(first[0], first[0] + len(first)))  # contiguous, as published
-    assert len(messages_by_rosbags(bag)) == len(decoded) == bag_info(bag).message_count
-    window = (t_kill - decoded[-1][0]) / 1e9
+    stamps = [s for s, _ in messages_by_rosbags(bag)]
+    assert len(stamps) == len(decoded) == bag_info(bag).message_count
+    window = (t_kill - stamps[-1]) / 1e9
     print(f'\nbag record SIGKILLed: {len(decoded)} /js messages readable after reindex; the '
           f'last {window:.3f} s before the kill lost (~{window * 200:.0f} messages at 200 Hz)')
     assert 0 <= window < 2.0
@@ -243,34 +247,53 @@ def small_disk(tmp_path):
             subprocess.run(['umount', '-l', str(disk)], capture_output=True)
 
 
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_full_disk_stops_the_recorder_with_one_error_and_keeps_what_was_written(
-        small_disk, capsys):
+        small_disk, capsys, storage):
     env = graph_env(reserve_domain_id())
     bag = small_disk / 'full'
-    rec = start(BAG + ['record', '-o', str(bag), '/js'], env)
+    rec = start(BAG + ['record', '-o', str(bag), '/js', '--storage', storage], env)
     rc, out = record_while_talking(rec, bag, env, '/js:js:4000:500:reliable',
                                    lambda: wait_for(lambda: rec.poll() is not None, 40))
     assert rc == 1, out
     errors = [line for line in out.splitlines() if line.startswith('error:')]
     assert len(errors) == 1, out
-    assert 'No space left on device' in errors[0], out
-    assert str(bag / 'full_0' / 'full_0.mcap') in errors[0], out
+    full = 'No space left on device' if storage == 'mcap' else 'database or disk is full'
+    assert full in errors[0], out
+    assert str(bag / 'full_0' / f'full_0{SUFFIX[storage]}') in errors[0], out
     assert 'Traceback' not in out, out
     written = int(out.split('/js: received ')[1].split('written ')[1].split()[0])
     assert 'reindex' in one_line_error(capsys, ['info', str(bag)])
     # reindex on the still full disk: the writer's reserve left room for the index
     assert 'unfinished' in ok(capsys, ['reindex', str(bag)])
-    assert bag_info(bag).message_count > 0
-    with open(bag / 'full_0.mcap', 'rb') as f:
+    got = [round(m.position[0]) for m in joint_states(bag, storage)]
+    assert got and got == list(range(got[0], got[0] + len(got)))  # as published, no gap
+    assert len(got) == bag_info(bag).message_count <= written
+    print(f'\nfull disk (256 KiB tmpfs, {storage}): {written} messages written, {len(got)} '
+          f'readable after reindex on the full disk ({written - len(got)} unflushed lost)')
+
+
+def joint_states(bag, storage):
+    """The JointStates of a one-file bag: the mcap package's decoder, or the .db3's rows
+    deserialized by rclpy."""
+    file = bag / f'{bag.name}_0{SUFFIX[storage]}'
+    if storage == 'mcap':
         from mcap.reader import make_reader
         from mcap_ros2.decoder import DecoderFactory
 
-        got = [round(d.position[0]) for _, _, _, d in make_reader(
-            f, validate_crcs=True, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
-    assert got == list(range(got[0], got[0] + len(got)))
-    assert len(got) == bag_info(bag).message_count <= written
-    print(f'\nfull disk (256 KiB tmpfs): {written} messages written, {len(got)} readable after '
-          f'reindex on the full disk ({written - len(got)} unflushed lost)')
+        with open(file, 'rb') as f:
+            return [d for _, _, _, d in make_reader(
+                f, validate_crcs=True,
+                decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    db = sqlite3.connect(file)
+    try:
+        return [deserialize_message(bytes(d), JointState) for (d,) in
+                db.execute('SELECT data FROM messages ORDER BY timestamp')]
+    finally:
+        db.close()
 
 
 # -- cut and damaged files ------------------------------------------------------------------------

@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from robolab_ros.bag.reindex import check_storage_files
+from robolab_ros.bag.reindex import check_storage_files, storage_files
 from robolab_ros.bag.storage import NO_MESSAGES_START, open_reader, read_metadata
 
 
@@ -39,6 +39,7 @@ class BagInfo:
     duration_ns: int
     message_count: int
     topics: tuple
+    unlisted: tuple = ()  # storage files metadata.yaml does not list (a killed recording's)
 
     @property
     def end_ns(self):
@@ -62,10 +63,15 @@ def bag_info(path):
                      qos.get(t['topic_metadata']['name'], ()))
         for t in meta['topics_with_message_count'])
     count = int(meta['message_count'])
+    listed = {Path(f).name for f in files}
+    found, nested = storage_files(Path(path))
+    unlisted = tuple(str(p.relative_to(path)) for p in found + nested if p.name not in listed
+                     or p.parent != Path(path))
     return BagInfo(str(path), int(meta['version']), meta['storage_identifier'],
                    str(meta.get('ros_distro') or ''), files, size,
                    int(meta['starting_time']['nanoseconds_since_epoch']) if count else 0,
-                   int(meta['duration']['nanoseconds']) if count else 0, count, topics)
+                   int(meta['duration']['nanoseconds']) if count else 0, count, topics,
+                   unlisted)
 
 
 def _stamp(ns):
@@ -104,4 +110,8 @@ def format_info(info):
                      f'{t.serialization_format}')
     if not info.topics:
         lines.append(f'{"Topic information:":{width}}')
+    for i, name in enumerate(info.unlisted):
+        head = 'Not listed:' if i == 0 else ''
+        lines.append(f'{head:{width}}{name} (not in metadata.yaml: a recording that did not '
+                     f'close? `robolab bag reindex {info.path}` adds it)')
     return '\n'.join(lines)

@@ -255,7 +255,7 @@ def _scan(buf, scan):
     try:
         while True:
             if pos + 9 > size:
-                raise _Bad('the file ends here (an unfinished or truncated file)')
+                raise _Bad('the file ends without a footer')
             op, length = buf[pos], _u64(buf, pos + 1)
             end = pos + 9 + length
             if end > size:
@@ -504,8 +504,9 @@ def index_mcap(path):
     if not rescan.finished:
         raise BagError(f'{path.name} is still unreadable after the repair ({rescan.defect} at '
                        f'byte {rescan.defect_offset})')
-    note = (f'unfinished: {scan.defect} at byte {scan.defect_offset}; {cut} B after the last '
-            'whole chunk cut off, index written')
+    note = (f'unfinished: {scan.defect} at byte {scan.defect_offset}; '
+            + (f'{cut} B after the last whole chunk cut off, ' if cut else '')
+            + 'index written')
     return _mcap_index(rescan, note)
 
 

@@ -16,6 +16,7 @@ whole of it readable.
 
 import os
 import shutil
+import sqlite3
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,7 @@ MCAP_RECORD_OVERHEAD = 31 + 16  # a message record's header + its message-index 
 FILE_OVERHEAD = 1500  # header, footer, indexes, statistics and metadata of one file
 MIN_SPLIT_SIZE = 86016  # rosbag2's minimum --max-bag-size (sqlite3 plugin), used for both
 NO_MESSAGES_START = 2**63 - 1  # starting time rosbags/rosbag2 write for an empty bag
+STORAGE_ERRORS = (OSError, sqlite3.Error)  # a full disk, an I/O error (SQLite says its own)
 FLUSH_PERIOD_S = 0.5  # the open file reaches the disk at least this often (steady clock)
 RESERVE_NAME = '.reserve'  # disk space held for the index of a file cut short by a full disk
 RESERVE_BASE = 32768  # + the topics' definitions and ~130 B per chunk written (MCAP summary)
@@ -140,13 +142,13 @@ class BagWriter:
             self.path.mkdir(parents=True)
         except FileExistsError:
             raise BagError(f'{self.path} exists already; not overwriting it') from None
-        except OSError as exc:
+        except STORAGE_ERRORS as exc:
             raise BagError(f'cannot create bag directory {self.path}: {exc.strerror}') from None
         try:
             self._start_segment()
             self._reserve = open(self.path / RESERVE_NAME, 'wb')  # noqa: SIM115 - kept open
             self._grow_reserve()
-        except OSError as exc:
+        except STORAGE_ERRORS as exc:
             raise BagError(f'cannot create the first file of bag {self.path}: '
                            f'{exc.strerror or exc}') from None
         return self
@@ -159,7 +161,7 @@ class BagWriter:
         topic = TopicRecord(name, msgtype, msgdef, rihs01, list(offered_qos))
         try:
             conn = self._add_connection(self._segment.writer, topic)
-        except OSError as exc:
+        except STORAGE_ERRORS as exc:
             self._fail(exc)
         self._ids[name] = len(self.topics)
         self.topics.append(topic)
@@ -178,7 +180,7 @@ class BagWriter:
                 self._start_segment()
                 rec = self._segment.record
             self._segment.writer.write(self._segment.connections[topic_id], timestamp_ns, data)
-        except OSError as exc:
+        except STORAGE_ERRORS as exc:
             self._fail(exc)
         rec.message_count += 1
         rec.start_ns = min(rec.start_ns, timestamp_ns)
@@ -195,7 +197,7 @@ class BagWriter:
         try:
             self._segment.writer.storage.flush()
             self._grow_reserve()
-        except OSError as exc:
+        except STORAGE_ERRORS as exc:
             self._fail(exc)
 
     def _grow_reserve(self):
@@ -231,7 +233,7 @@ class BagWriter:
             try:
                 self._finish_segment()
                 self._write_metadata()
-            except OSError as exc:
+            except STORAGE_ERRORS as exc:
                 self._fail(exc)
         return list(self.files)
 
@@ -259,9 +261,11 @@ class BagWriter:
             raise BagError(f'bag {self.path} is not open')
 
     def _fail(self, exc):
-        """Record an OSError of the storage as the writer's failure and raise it as BagError."""
+        """Record a storage error as the writer's failure and raise it as one BagError."""
         where = self.open_file or self.path / 'metadata.yaml'
-        self.failure = (f'{exc.strerror or exc} (errno {exc.errno}) while writing {where}; '
+        what = (f'{exc.strerror} (errno {exc.errno})' if getattr(exc, 'strerror', None)
+                else f'{type(exc).__name__}: {exc}')
+        self.failure = (f'{what} while writing {where}; '
                         f'recording stopped. The bag keeps what reached the disk: '
                         f'`robolab bag reindex {self.path}` makes it readable')
         self.abort()
