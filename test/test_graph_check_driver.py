@@ -1,5 +1,6 @@
 """``robolab check-driver`` over real DDS: it passes the three PyBullet plants, each started
-alone on a domain of its own, passive and with ``--allow-motion``, and it fails exactly the
+alone on a domain of its own, passive and with ``--allow-motion``, and the drivers on the base
+classes (the arm and car mocks, the template drivers of sim_nodes/); it fails exactly the
 named check against stand-in drivers with one fault each (test/faulty_driver.py).
 
 Every process runs on a reserved domain with localhost discovery and is stopped by its
