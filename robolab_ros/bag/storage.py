@@ -171,15 +171,18 @@ class BagWriter:
 
     def write(self, topic_id, timestamp_ns, data):
         """Append one serialized (CDR) message with bag time ``timestamp_ns``."""
-        self._check_usable()
-        rec = self._segment.record
+        seg = self._segment
+        if seg is None or self.failure is not None:
+            self._check_usable()
+        rec = seg.record
         try:
             if rec.message_count and self._full(rec, timestamp_ns):
                 self._finish_segment()
                 self._write_metadata()
                 self._start_segment()
-                rec = self._segment.record
-            self._segment.writer.write(self._segment.connections[topic_id], timestamp_ns, data)
+                seg = self._segment
+                rec = seg.record
+            seg.writer.write(seg.connections[topic_id], timestamp_ns, data)
         except STORAGE_ERRORS as exc:
             self._fail(exc)
         rec.message_count += 1
