@@ -292,7 +292,11 @@ class RecorderNode(Node):
         """Put a pre-subscribed topic in the bag when its first message beats discovery."""
         publishers = [e for e in self.get_publishers_info_by_topic(typed.name)
                       if not self._own(e)]
-        if not self._add_to_bag(typed.name, typed.msgtype, publishers, request, slot):
+        try:
+            if not self._add_to_bag(typed.name, typed.msgtype, publishers, request, slot):
+                return None
+        except BagError as exc:  # the writer failed (disk full) before this topic came
+            self.fail(str(exc))
             return None
         return slot[0]
 
