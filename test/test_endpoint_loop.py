@@ -247,3 +247,65 @@ def test_pause_resumes_the_trajectory_where_it_was_and_the_law_steps_one_period(
     np.testing.assert_allclose(a.reference.T, b.reference.T, atol=1e-12)
     np.testing.assert_allclose(a.command.command, b.command.command, atol=1e-12)
     assert np.linalg.norm(a.reference.T[:3, 3] - T0[:3, 3]) < 1e-3     # near the start
+
+
+def test_restart_clock_gives_up_the_trajectory_and_holds_the_pose_measured_next(iiwa):
+    """The node re-anchors the loop when its clock went back (a reset, or a state stamped
+    ahead; InputGaps.went_back): the trajectory under way belongs to the old clock, so it
+    is given up; the next state, at the new time, is taken as a first one (its pose held,
+    no command for want of an interval), and the ticks after it command again."""
+    loop = EndpointLoop(iiwa, params(), wrench_timeout=0.2)
+    T0 = iiwa.fk(READY)
+    T1 = T0.copy()
+    T1[2, 3] -= 0.05
+    loop.update(10.0, READY, ZERO)
+    loop.start_trajectory(EndpointTrajectory([0.0, 1.0], np.array([T0, T1])), 0.0)
+    loop.update(10.5, READY, ZERO)
+    assert loop.update(3.0, READY, ZERO) is None                 # older: ignored
+    loop.restart_clock()
+    q = READY + np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
+    first = loop.update(3.0, q, ZERO)
+    assert first.command is None and loop.trajectory is None
+    np.testing.assert_allclose(first.reference.T, iiwa.fk(q), atol=1e-12)
+    for k in range(1, 500):          # the command state of the old motion ramps out
+        tick = loop.update(3.0 + k * DT, q, ZERO)
+        np.testing.assert_allclose(tick.reference.T, first.reference.T, atol=1e-12)
+    np.testing.assert_allclose(tick.command.command, 0.0, atol=1e-6)   # at the held pose
+    assert loop.status() == 'holding the pose'
+
+
+@pytest.mark.parametrize('mode', ['joint', 'endpoint_position'])
+def test_endpoint_controller_acts_again_after_a_state_stamped_in_the_future(mode):
+    """The fuzz's /joint_states stamped 1000 s ahead made every later state look old: the
+    endpoint controller stopped publishing its pose (joint mode) or commanding (endpoint
+    modes) for good. Now it re-anchors within max_input_gap (0.25 s, 125 states)."""
+    from geometry_msgs.msg import PoseStamped
+    from std_msgs.msg import Float64MultiArray
+    from test_joint_control import Received, joint_state_bytes, node_in_process, _wait_matched
+
+    from robolab_ros.nodes.endpoint_controller import EndpointControllerNode
+    from robolab_ros.ros.topics import COMMAND_TOPICS, ENDPOINT_POSE
+    with node_in_process(EndpointControllerNode, mode=mode) as (node, probe, executor):
+        if mode == 'joint':
+            out = Received(probe, executor, PoseStamped, ENDPOINT_POSE, field='pose')
+            pub = node.pose_pub
+        else:
+            out = Received(probe, executor, Float64MultiArray, COMMAND_TOPICS['position'])
+            pub = node.cmd_pub
+        assert _wait_matched(pub, executor)
+
+        def drive(t0, n):
+            for k in range(n):
+                node._on_state(joint_state_bytes(t0 + DT * k, READY))
+                out.spin()
+            return t0 + DT * n
+        t = drive(20.0, 50)
+        before = out.settle()
+        assert before >= 45
+        node._on_state(joint_state_bytes(t + 1000.0, READY))
+        drive(t, 400)
+        after = out.settle() - before
+        assert after >= 400 - 125 - 20, after
+        if mode != 'joint':
+            rows = np.array(out.rows[before:])
+            np.testing.assert_allclose(rows, np.tile(READY, (len(rows), 1)), atol=1e-3)

@@ -5,6 +5,10 @@ responses, closed-loop simulation of the iiwa by pinocchio's ABA (forward dynami
 2 ms tick with one tick of delay, and the step-response metrics of the LTI core.
 """
 
+import contextlib
+import os
+import time
+
 import numpy as np
 import pytest
 
@@ -358,3 +362,220 @@ def test_commands_beyond_the_urdf_limits_are_clamped_to_them(iiwa):
         JointTrackingController(params('position', n=1), limits=([1.0], [0.0]))
     with pytest.raises(InputError, match='anti_windup'):
         params('position', anti_windup='conditional')
+
+
+# --------------------------------------------------------------------------- the node's clock
+
+@contextlib.contextmanager
+def node_in_process(node_cls, **parameters):
+    """One of our nodes built in this process on a domain of its own (``parameters`` override
+    its defaults), and a probe node on the same context to subscribe to what it publishes.
+    No executor spins the node: the test calls its callbacks with real CDR bytes. Yields
+    (node, probe, executor of the probe)."""
+    import rclpy
+    import rclpy.node
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from robolab_ros.launch.domains import reserve_domain_id
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=reserve_domain_id())
+    orig = rclpy.node.Node.__init__
+    overrides = [Parameter(k, value=v) for k, v in parameters.items()]
+
+    def init(self, name, **kw):
+        kw.setdefault('context', ctx)         # helper nodes pass their node's context
+        kw.setdefault('parameter_overrides', overrides)
+        orig(self, name, **kw)
+    rclpy.node.Node.__init__ = init
+    try:
+        node = node_cls()
+    finally:
+        rclpy.node.Node.__init__ = orig
+    probe = rclpy.create_node('probe', context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(probe)
+    try:
+        yield node, probe, executor
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def joint_state_bytes(t, q, names=None):
+    """The CDR bytes of a sensor_msgs/JointState stamped ``t`` s at positions ``q``."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from robolab_ros.robots import IIWA_JOINTS
+    m = JointState(name=list(names or IIWA_JOINTS), position=[float(x) for x in q],
+                   velocity=[0.0] * len(q), effort=[0.0] * len(q))
+    m.header.stamp.sec, m.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9))
+    return serialize_message(m)
+
+
+class Received:
+    """Messages of one topic, received by a real subscription of the probe node."""
+
+    def __init__(self, probe, executor, msg_type, topic, field='data'):
+        self.rows = []
+        self.executor = executor
+        probe.create_subscription(msg_type, topic,
+                                  lambda m: self.rows.append(getattr(m, field)), 1000)
+
+    def spin(self, timeout=0.0):
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def settle(self, quiet=0.5, timeout=20.0):
+        """Spin until nothing new came for ``quiet`` s; returns the count."""
+        deadline = time.monotonic() + timeout
+        n, since = len(self.rows), time.monotonic()
+        while time.monotonic() < deadline and time.monotonic() - since < quiet:
+            self.spin(0.02)
+            if len(self.rows) != n:
+                n, since = len(self.rows), time.monotonic()
+        return len(self.rows)
+
+
+@contextlib.contextmanager
+def joint_controller():
+    """The joint controller (defaults: position interface) in this process and the
+    commands it publishes, received: (node, :class:`Received`)."""
+    from std_msgs.msg import Float64MultiArray
+
+    from robolab_ros.nodes.joint_controller import JointController
+    with node_in_process(JointController) as (node, probe, executor):
+        commands = Received(probe, executor, Float64MultiArray,
+                            '/forward_position_controller/commands')
+        assert _wait_matched(node.pub, executor)
+        yield node, commands
+
+
+def _trajectory(q_goal, seconds):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from robolab_ros.robots import IIWA_JOINTS
+    pt = JointTrajectoryPoint(positions=[float(x) for x in q_goal], velocities=[0.0] * 7,
+                              time_from_start=Duration(sec=int(seconds),
+                                                       nanosec=int(seconds % 1 * 1e9)))
+    return JointTrajectory(joint_names=list(IIWA_JOINTS), points=[pt])
+
+
+def _drive(node, commands, t0, n, q, stale=None):
+    """``n`` joint states 2 ms apart from ``t0`` s to the controller, each at the position
+    it last wanted (a plant that tracks perfectly, so the test does not depend on when the
+    commands arrive); ``stale(k)`` -> the stamp of a copy of the state sent before state k,
+    or None. Returns (the next stamp, q)."""
+    for k in range(n):
+        t = t0 + 0.002 * k
+        if stale is not None and stale(k) is not None:
+            node._on_state(joint_state_bytes(stale(k), q))
+        node._on_state(joint_state_bytes(t, q))
+        commands.spin()
+        wanted = node.traj_exec.desired_position()
+        if wanted is not None:
+            q = wanted
+    return t0 + 0.002 * n, q
+
+
+@pytest.mark.parametrize('jump', ['future', 'reset'])
+def test_joint_controller_acts_again_after_its_clock_went_back(jump):
+    """A /joint_states stamped 1000 s ahead (the fuzz's), or a clock reset to 0: every later
+    state looked old and the controller stopped commanding for good. Now it re-anchors on
+    the new time within max_input_gap (0.25 s = 125 states at 500 Hz) and commands every
+    state again; the trajectory under way (stamped on the clock left behind) is given up
+    and its position held -- no jump -- and the next trajectory runs on the new clock."""
+    with joint_controller() as (node, commands):
+        t, q = _drive(node, commands, 20.0, 50, READY)
+        goal = READY + np.array([0.2, 0, 0, 0, 0, 0, 0])
+        node._on_trajectory(_trajectory(goal, 1.0))
+        t, q = _drive(node, commands, t, 100, q)
+        before = commands.settle()
+        held = np.array(commands.rows[-1])
+        assert 0.005 < held[0] - READY[0] < 0.15          # under way
+        bad = t + 1000.0 if jump == 'future' else None
+        if bad is not None:
+            node._on_state(joint_state_bytes(bad, q))
+        t = t if jump == 'future' else 0.5                 # a reset: the clock starts again
+        t, q = _drive(node, commands, t, 400, q)
+        after = commands.settle() - before
+        # the bad state itself may be acted on: it carries the measured position
+        assert after >= 400 - 125 - 20, after
+        rows = np.array(commands.rows[before:])
+        assert np.max(np.abs(rows - held)) < 0.01          # held, no jump back or on
+        # a new trajectory on the new clock runs to its goal
+        goal2 = held + np.array([0, 0.05, 0, 0, 0, 0, 0])
+        node._on_trajectory(_trajectory(goal2, 0.3))
+        t, q = _drive(node, commands, t, 500, q)
+        commands.settle()
+        np.testing.assert_allclose(commands.rows[-1], goal2, atol=2e-3)
+
+
+def test_joint_controller_ignores_stale_copies_among_fresh_states():
+    """Out-of-order copies (stamped 10 ms back) among fresh states are ignored, never taken
+    for a clock reset: the trajectory goes on to its goal and each fresh state gets one
+    command."""
+    with joint_controller() as (node, commands):
+        t, q = _drive(node, commands, 20.0, 20, READY)
+        goal = READY + np.array([0.0, 0.0, 0.1, 0, 0, 0, 0])
+        node._on_trajectory(_trajectory(goal, 0.5))
+        n0 = commands.settle()
+        t, q = _drive(node, commands, t, 600, q, stale=lambda k: t - 0.01 + 0.002 * k)
+        assert commands.settle() - n0 == 600
+        np.testing.assert_allclose(commands.rows[-1], goal, atol=2e-3)
+
+
+def test_joint_controller_refuses_a_trajectory_beyond_max_trajectory_duration():
+    """time_from_start = 2^31 - 1 s (the fuzz's int32 max) was accepted: a 68-year move.
+    Refused with one line naming the field and the value; the hold goes on."""
+    with joint_controller() as (node, commands):
+        lines = []
+        node.lines = lambda fn, text: lines.append(text)
+        t, q = _drive(node, commands, 20.0, 20, READY)
+        far = READY + np.array([0.5, 0, 0, 0, 0, 0, 0])
+        msg = _trajectory(far, 0)
+        msg.points[0].time_from_start.sec = 2**31 - 1
+        node._on_trajectory(msg)
+        msg = _trajectory(far, 1.0)
+        msg.header.stamp.sec = 2**31 - 1          # a start 68 years ahead
+        node._on_trajectory(msg)
+        assert not node.traj_exec.active and not node.traj_exec.waiting
+        assert any('points[0].time_from_start is 2.14748e+09 s' in ln and
+                   'max_trajectory_duration 3600' in ln for ln in lines), lines
+        assert any('header.stamp is 2.14748e+09 s' in ln for ln in lines), lines
+        n0 = commands.settle()
+        _drive(node, commands, t, 100, q)
+        commands.settle()
+        np.testing.assert_allclose(np.array(commands.rows[n0:]), np.tile(READY, (100, 1)),
+                                   atol=1e-6)
+
+
+def _wait_matched(pub, executor, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return pub.get_subscription_count() > 0
+
+
+def test_a_first_point_nanoseconds_after_the_start_does_not_throw_the_arm():
+    """The fuzz's burst of /goal_joints at the current pose: the generator published a
+    plan 50 ns long as one point at time_from_start = 50 ns; interpolating from the state
+    to it over 50 ns asked for ~1e8 rad/s^2, whose feed-forward threw the command to a
+    joint limit (the arm moved 0.58 rad). Now such a point is taken at the start: the
+    commands stay at the pose."""
+    with joint_controller() as (node, commands):
+        t, q = _drive(node, commands, 20.0, 50, READY)
+        near = READY + np.array([-6.6e-8, -1.1e-9, 0.0, -2.4e-7, -5.2e-8, -2.1e-7, 5.8e-8])
+        msg = _trajectory(near, 0)
+        msg.points[0].time_from_start.nanosec = 50
+        node._on_trajectory(msg)
+        n0 = commands.settle()
+        _drive(node, commands, t, 200, q)
+        commands.settle()
+        rows = np.array(commands.rows[n0:])
+        assert len(rows) == 200
+        assert np.max(np.abs(rows - READY)) < 1e-3, np.max(np.abs(rows - READY), axis=0)

@@ -200,6 +200,14 @@ class EndpointLoop:
         if self.trajectory is not None and seconds > 0:
             self.trajectory.pause(seconds)
 
+    def restart_clock(self):
+        """The graph clock went back (a reset, or the state acted on last was stamped ahead
+        of it): the trajectory's times belong to the clock left behind, so it is given up
+        and the next state is taken as a first one (its pose held)."""
+        self.trajectory = None
+        self._pending = None
+        self.last_t = None
+
     # -- the tick --------------------------------------------------------------------------
     @property
     def sensor_stale(self):

@@ -385,7 +385,8 @@ class EndpointControllerNode(Node):
         stamp = self._stamp
         stamp.sec, stamp.nanosec = conversions.sec_nsec(t)
         if not self.commanding:          # joint mode: measure and publish the pose, no more
-            if self.last_stamp is None or t > self.last_stamp:
+            if self.last_stamp is None or t > self.last_stamp or \
+                    self.gaps.went_back(t, self.last_stamp, self.p.max_input_gap):
                 self.last_stamp = t
                 self.pose_msg.header.stamp = stamp
                 conversions.fill_pose(self.pose_msg.pose, self.model.fk(q))
@@ -405,6 +406,8 @@ class EndpointControllerNode(Node):
         if last is not None and t > last:
             pause, law_dt = self.gaps.gap(t - last, self.p.max_input_gap)
             self.loop.pause(pause)
+        elif last is not None and self.gaps.went_back(t, last, self.p.max_input_gap):
+            self.loop.restart_clock()      # this state is taken as a first one
         self.last_wall = time.monotonic()
         tick = self.loop.update(t, q, qd, effort, dt=law_dt)
         if tick is None:

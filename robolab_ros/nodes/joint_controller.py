@@ -24,6 +24,7 @@ settling time) against ``step_overshoot_max`` / ``step_settling_time_max``, the 
 graph tests check the measured joint step response against.
 """
 
+import dataclasses
 import sys
 import time
 
@@ -44,6 +45,7 @@ from robolab_ros.ros.params import (Param, ParameterError, declare_all, finite_l
 from robolab_ros.ros.cdr import Float64ArrayWriter
 from robolab_ros.ros.conversions import seconds
 from robolab_ros.ros.joint_states import JointStateReader
+from robolab_ros.ros.log_throttle import KindThrottle
 from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros.diagnostics import OK, WARN, InputGaps, NodeDiagnostics
 from robolab_ros.ros.topics import COMMAND_TOPICS, GOAL_JOINTS, JOINT_STATES, JOINT_TRAJECTORY
@@ -119,6 +121,9 @@ PARAMETERS = {
     'allow_nonzero_velocity_at_trajectory_end': Param(False, 'accept a moving last point'),
     'open_loop_control': Param(False, 'start new trajectories from the last desired state '
                                'instead of the measured one'),
+    'max_trajectory_duration': Param(3600.0, 'longest trajectory accepted (time_from_start '
+                                     'of its last point), s: a longer one is refused', positive,
+                                     live=True),
     'allow_trajectory_replacement': Param(True, 'a trajectory stamped in the future waits '
                                           'for its stamp while the current one goes on'),
     'accept_goal_joints': Param(False, 'also take /goal_joints directly (off in the full '
@@ -194,6 +199,9 @@ class JointController(Node):
         self.gains = gains
         self.diag = NodeDiagnostics(self, report=self._report)
         self.gaps = InputGaps(self.diag, self.get_logger())
+        # one line a second per kind, however fast trajectories come (accepted ones too:
+        # a script streaming them at 100 Hz would log every one)
+        self.lines = KindThrottle()
         self.rate_in = self.diag.rate('joint_states in')
         self.rate_out = self.diag.rate('commands out')
         self.tick_timer = self.diag.tick_timer('tick')
@@ -264,28 +272,58 @@ class JointController(Node):
         if self.p.mode != 'joint':
             return
         if self.last_q is None:
-            self.get_logger().error('rejected trajectory: no /joint_states received yet',
-                                    throttle_duration_sec=1.0)
+            self.lines(self.get_logger().error,
+                       'rejected trajectory: no /joint_states received yet')
             return
         try:
+            raw = raw_trajectory(msg)
+            self._check_duration(raw)
             traj = validate_trajectory(
-                raw_trajectory(msg), joints=self.joints, now=self.last_stamp,
+                raw, joints=self.joints, now=self.last_stamp,
                 hold=self._hold_reference(),
                 allow_partial_joints_goal=self.p.allow_partial_joints_goal,
                 allow_nonzero_velocity_at_trajectory_end=(
                     self.p.allow_nonzero_velocity_at_trajectory_end),
                 lower=self.model.lower, upper=self.model.upper)
         except TrajectoryRejected as exc:
-            self.get_logger().error(f'rejected trajectory: {exc}', throttle_duration_sec=1.0)
+            self.lines(self.get_logger().error, f'rejected trajectory: {exc}')
             return
-        self.traj_exec.set_trajectory(traj)
+        self.traj_exec.set_trajectory(self._first_point_at_start(traj))
+
+    def _first_point_at_start(self, traj):
+        """A first point less than a tick after the trajectory's start is taken as at the
+        start: interpolating from the present state over that time asked for an
+        acceleration of ~1e8 rad/s^2 (50 ns to move 0.1 urad), whose feed-forward threw the
+        reference, and the command, to a joint limit (0.58 rad of motion before the plant
+        refused such steps). The point is commanded at once instead, through the reference
+        model as any step is."""
+        tick = self.gaps.period if self.gaps.period is not None else 0.002
+        if not 0.0 < traj.t[0] < tick:
+            return traj
+        t = traj.t.copy()
+        t[0] = 0.0
+        return dataclasses.replace(traj, t=t)
+
+    def _check_duration(self, raw):
+        """TrajectoryRejected for a point after ``max_trajectory_duration`` (an int32 max
+        in time_from_start was a 68-year trajectory) or a start further ahead."""
+        limit = self.p.max_trajectory_duration
+        if raw.start_time - self.last_stamp > limit:
+            raise TrajectoryRejected(f'header.stamp is {raw.start_time:.6g} s, '
+                                     f'{raw.start_time - self.last_stamp:.6g} s from now; '
+                                     f'expected at most max_trajectory_duration {limit:g} s')
+        for i, p in enumerate(raw.points):
+            if p[0] > limit:       # NaN is validate_trajectory's to refuse
+                raise TrajectoryRejected(f'points[{i}].time_from_start is {p[0]:.6g} s; '
+                                         f'expected at most max_trajectory_duration '
+                                         f'{limit:g} s')
 
     def _on_goal(self, msg):
         if self.p.mode != 'joint':
             return
         if self.last_q is None:
-            self.get_logger().error('rejected /goal_joints: no /joint_states received yet',
-                                    throttle_duration_sec=1.0)
+            self.lines(self.get_logger().error,
+                       'rejected /goal_joints: no /joint_states received yet')
             return
         hold = self._hold_reference()
         try:
@@ -295,10 +333,19 @@ class JointController(Node):
             traj = validate_trajectory(raw, joints=self.joints, now=self.last_stamp, hold=hold,
                                        lower=self.model.lower, upper=self.model.upper)
         except InputError as exc:       # PlanRejected, TrajectoryRejected
-            self.get_logger().error(f'rejected /goal_joints: {exc}', throttle_duration_sec=1.0)
+            self.lines(self.get_logger().error, f'rejected /goal_joints: {exc}')
             return
         self.traj_exec.set_trajectory(traj)
-        self.get_logger().info(f'new goal {np.round(goal, 4).tolist()} in {T:.3f} s')
+        self.lines(self.get_logger().info, f'new goal {np.round(goal, 4).tolist()} in '
+                                           f'{T:.3f} s')
+
+    def _reanchor(self, q):
+        """The graph clock went back (InputGaps.went_back): the trajectory's times belong to
+        the clock left behind, so it is given up and the last desired position held; this
+        state is acted on as one period after the last (returned; None when not known)."""
+        q_hold = self._hold_reference()
+        self.traj_exec.hold(q_hold if q_hold is not None else q)
+        return self.gaps.period
 
     # -- control tick ----------------------------------------------------------------------
     def _on_state(self, raw):
@@ -312,7 +359,12 @@ class JointController(Node):
         first = self.last_stamp is None
         dt = None if first else t - self.last_stamp
         if not first and dt <= 0:
-            return  # a repeated or older state: nothing new to act on
+            # a repeated or older state: nothing new to act on, unless older ones keep
+            # coming (a clock reset, or the state acted on last was stamped ahead)
+            if dt == 0 or not self.gaps.went_back(t, self.last_stamp, self.p.max_input_gap):
+                return
+            dt = self._reanchor(q)
+            first = dt is None
         law_dt = dt
         if not first:
             self.gaps.update(dt)
@@ -324,7 +376,7 @@ class JointController(Node):
         for event, message in sample.events:
             log = self.get_logger().info if event in ('accepted', 'succeeded') else \
                 self.get_logger().error
-            log(message)
+            self.lines(log, message)
         if first:
             self._log_step_spec(q)
             return

@@ -17,6 +17,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 
+from robolab_ros.ros.log_throttle import KindThrottle
 from robolab_ros.ros.qos import DIAGNOSTICS_QOS
 from robolab_ros.ros.topics import DIAGNOSTICS
 
@@ -170,9 +171,14 @@ class InputGaps:
     ``update(dt)`` returns the number of states skipped before this one (0 when on time);
     the total is the ``skipped NAME`` count of the node's diagnostics, and a throttled warning
     says so, so a controller never falls behind silently.
+
+    States that go back in time (:meth:`went_back`) are ignored, unless they keep coming: a
+    clock reset, or a single state stamped in the future (the fuzz's; a driver's bad stamp)
+    that would otherwise make every later state look old and stop the controller for good.
     """
 
     WINDOW = 64
+    BACK_RUN = 10     # states in a run that went back before the clock is re-anchored
 
     def __init__(self, diagnostics, logger, name='joint states'):
         self.diag = diagnostics
@@ -183,6 +189,8 @@ class InputGaps:
         self._next_warning = 0.0
         self._window = []
         self._median_known = False
+        self._throttle = KindThrottle(1.0)
+        self._run = None          # (stamp left behind, first, latest, count) of a run back
 
     def _estimate(self, dt):
         window = self._window
@@ -203,9 +211,36 @@ class InputGaps:
         if dt <= max_gap or self.period is None:
             return 0.0, dt
         self.diag.add(f'{self.name} gaps (trajectory paused)')
-        self.logger.warn(f'no {self.name} for {dt:.3f} s (max_input_gap {max_gap:g} s): the '
-                         'plant held; the motion resumes where it was')
+        self._throttle(self.logger.warn, f'no {self.name} for {dt:.3f} s (max_input_gap '
+                       f'{max_gap:g} s): the plant held; the motion resumes where it was')
         return dt - self.period, self.period
+
+    def went_back(self, t, last, max_gap):
+        """A state stamped ``t`` s before ``last``, the latest acted on (a repeat, ``t ==
+        last``, is not one). Such states are ignored; True once a run of them -- at least
+        :attr:`BACK_RUN`, stamps increasing, with no state after ``last`` in between -- has
+        advanced by ``max_gap`` s: the clock was reset, or ``last`` was stamped ahead of the
+        clock (one bad stamp). The caller then re-anchors on ``t`` (acts on it as on a first
+        state, its trajectory given up); counted as ``NAME clock re-anchored`` and said in a
+        throttled warning. A stale copy among newer states never gets that far: each newer
+        state ends the run."""
+        if not t < last:
+            return False
+        run = self._run
+        if run is None or run[0] != last or t <= run[2]:
+            self._run = (last, t, t, 1)
+            return False
+        n = run[3] + 1
+        if n < self.BACK_RUN or t - run[1] < max_gap:
+            self._run = (last, run[1], t, n)
+            return False
+        self._run = None
+        self.diag.add(f'{self.name} clock re-anchored')
+        self._throttle(self.logger.warn, f'{self.name} went back in time: {n} states from '
+                       f'{run[1]:.3f} s to {t:.3f} s, all before the one acted on last '
+                       f'({last:.3f} s): the clock was reset or that state was stamped ahead; '
+                       f'acting on the new time (any trajectory is given up, holding)')
+        return True
 
     def update(self, dt):
         self._estimate(dt)
