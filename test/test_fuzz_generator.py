@@ -7,6 +7,7 @@ Covariance), not the generator's own walk.
 """
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -224,3 +225,82 @@ def test_vehicle_planner_refuses_a_route_point_at_1e300_m():
     x, y, _ = path_arrays(path_msg([-1.5, 0.0], [0.0, 999_999.0], [0.0] * 2, 'odom', None))
     check_coordinates(x, y)                  # within the bound
     spline_path(x, y, 0.05 * 1e5)
+
+
+def test_kind_throttle_logs_info_warn_and_error_through_one_rclpy_logger():
+    """rclpy's logger keys its calls by call site and raises ValueError when one site logs
+    at two severities: a throttle shared by a node's info and error lines (the joint
+    controller's) crashed it on the first error after an info."""
+    import rclpy.logging
+    logger = rclpy.logging.get_logger('kind_throttle_test')
+    t = KindThrottle(1.0)
+    for i in range(3):
+        t(logger.info, f'executing a trajectory of {i} points')
+        t(logger.error, f'rejected trajectory {i}')
+        t(logger.warn, f'no joint states for {i} s')
+        t(logger.warning, f'went back {i}')
+
+
+def test_a_plan_shorter_than_a_microsecond_keeps_its_point_at_zero(iiwa):
+    """A joint goal 0.1 urad from the commanded state plans 50 ns: the points closer than
+    1 us merge, and the one left was moved to the end (50 ns), so the trajectory began 50
+    ns after its start instead of at it (the controller's first segment, 50 ns long, asked
+    for ~1e8 rad/s^2). The first point stays at 0."""
+    from robolab_ros.robots import IIWA_READY
+    from robolab_ros.trajectories.generation import GeneratorLimits, TrajectoryGenerator
+    lim = GeneratorLimits([1.0] * 7, [2.0] * 7, [10.0] * 7, (0.2, 0.5, 5.0), (0.5, 1.0, 10.0))
+    gen = TrajectoryGenerator(iiwa, lim, 'scurve', ik_period=0.01, max_jump=0.2,
+                              resync_tolerance=0.1)
+    q = np.array(IIWA_READY)
+    gen.start_state(10.0, q)
+    for dq in (2e-22, 1e-19, 0.0, 1e-7, 1e-3):     # joint 3 is at 0: 2e-22 rad is kept
+        goal = q + np.array([0, 0, dq, 0, 0, 0, 0])
+        plan = gen.plan_joints(10.2, q, goal[None], 10.0)
+        t, Q, _, _ = plan.joint_points(0.01)
+        assert t[0] == 0.0 and np.all(np.diff(t) > 0), (dq, t)
+        np.testing.assert_allclose(Q[0], q, atol=1e-12)
+        np.testing.assert_allclose(Q[-1], goal, atol=1e-6)
+
+
+def test_trajectory_generator_refuses_a_via_point_beyond_the_joint_limits():
+    """The fuzz's /manipulator_planner/joint_via_path with a waypoint at 1e300 rad crashed
+    the trajectory generator (scipy raised LinAlgError fitting the via spline before the
+    limit check ran). Now it is refused with one line naming the point and the joint; a
+    valid via path after it is planned and published."""
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from test_joint_control import Received, _wait_matched, node_in_process
+
+    from robolab_ros.nodes.trajectory_generator import TrajectoryGeneratorNode
+    from robolab_ros.robots import IIWA_JOINTS, IIWA_READY
+    from robolab_ros.ros.topics import JOINT_STATES, JOINT_TRAJECTORY
+    with node_in_process(TrajectoryGeneratorNode) as (node, probe, executor):
+        out = Received(probe, executor, JointTrajectory, JOINT_TRAJECTORY, field='points')
+        states = probe.create_publisher(JointState, JOINT_STATES, 10)
+        assert _wait_matched(node.jtc_pub, executor)
+        lines = []
+        node.rejections = lambda fn, text: lines.append(text)
+        q = list(IIWA_READY)
+
+        def via(rows):
+            return JointTrajectory(joint_names=list(IIWA_JOINTS), points=[
+                JointTrajectoryPoint(positions=[float(x) for x in r]) for r in rows])
+
+        def run(msg, seconds=3.0):
+            node._on_via_path(msg)
+            t, deadline = 10.0, time.monotonic() + seconds
+            while time.monotonic() < deadline and not out.rows:
+                js = JointState(name=list(IIWA_JOINTS), position=q)
+                t += 0.002
+                js.header.stamp.sec, js.header.stamp.nanosec = int(t), int(t % 1 * 1e9)
+                states.publish(js)
+                out.spin(0.005)
+                node._poll()
+        step = q[:-1] + [q[-1] + 3e-4]
+        for bad in (1e300, -1e300, 4.0):
+            run(via([step, q[:0] + [bad] + q[1:]]), seconds=0.5)
+            assert not out.rows
+        assert len(lines) == 3 and all('points[1].positions[0] (lbr_iiwa_joint_1)' in ln
+                                       and 'outside its limits' in ln for ln in lines), lines
+        run(via([step, q]))
+        assert out.rows, 'a valid via path after the bad ones was not published'

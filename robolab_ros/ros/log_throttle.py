@@ -55,4 +55,22 @@ class KindThrottle:
         if entry is None and len(self._kinds) >= self.max_kinds:
             self._kinds.clear()       # a flood of ever new kinds: forget, stay bounded
         self._kinds[kind] = [now, 0]
-        log_fn(text)
+        _emit(log_fn, text)
+
+
+def _emit(log_fn, text):
+    """``log_fn(text)``, from one call site per severity: rclpy's logger keys its calls by
+    call site and raises ValueError ('Logger severity cannot be changed between calls') when
+    one site logs at two severities -- as one throttle shared by info and error lines would."""
+    name = getattr(log_fn, '__name__', '')
+    if name == 'debug':
+        return log_fn(text)
+    if name == 'info':
+        return log_fn(text)
+    if name in ('warn', 'warning'):
+        return log_fn(text)
+    if name == 'error':
+        return log_fn(text)
+    if name == 'fatal':
+        return log_fn(text)
+    return log_fn(text)

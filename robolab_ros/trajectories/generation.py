@@ -217,8 +217,9 @@ class Plan:
         t = np.unique(np.concatenate([t, np.clip(extra, 0.0, self.duration)]))
         keep = np.concatenate([[True], np.diff(t) > 1e-6])
         t = t[keep]
-        t[-1] = self.duration
-        return t
+        if t.size > 1:       # a plan shorter than 1 us is its point at 0 (never moved off 0:
+            t[-1] = self.duration   # a lone point at 50 ns made the controller's first
+        return t                    # segment 50 ns long, its acceleration ~1e8 rad/s^2)
 
     @property
     def continuous_acceleration(self):
