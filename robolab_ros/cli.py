@@ -2,7 +2,7 @@
 
     robolab launch GRAPH [options]   start a graph (see ``robolab launch GRAPH --help``)
     robolab run NODE [--ros-args …]  run one node
-    robolab bag record|play|info …   rosbag2 tools
+    robolab bag record|play|info|reindex …   rosbag2 tools
     robolab report BAG [-o DIR]      an HTML page of plots of a recorded run
     robolab plot KIND …              control-design plots (step, bode, nyquist, ...)
     robolab topic|node|param …       the ros2cli verbs (``robolab topic echo /joint_states``)
@@ -23,8 +23,8 @@ from robolab_ros.dds import apply_profile
 from robolab_ros.launch import GRAPHS
 from robolab_ros.nodes.registry import NODES, PLANNED_NODES
 
-USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info|topic|node|param|doctor} '
-         '...\n'
+USAGE = ('usage: robolab {launch GRAPH|run NODE|bag record|play|info|reindex|topic|node|param|'
+         'doctor} ...\n'
          f'  graphs: {", ".join(GRAPHS)}\n'
          f'  nodes: {", ".join(NODES)}')
 USAGE += ('\n  plots: robolab report BAG [-o DIR], '

@@ -376,7 +376,8 @@ class Launcher:
     def _consequence(self, p):
         """What the exit of ``p`` means for the rest of the graph."""
         if p is self.recorder:
-            return 'the nodes keep running; the bag holds what was written until now'
+            return ('the nodes keep running; the bag holds what reached the disk (all but '
+                    'the last 0.5 s at most): robolab bag reindex BAG makes it readable')
         if any(n.plant and n.name == p.name for n in self.nodes):
             return 'the graph has no plant now: nothing moves the robot; the others keep running'
         hold = [f'{n.name} holds or stops after its {key} ({self.params[n.name][key]:g} s)'
