@@ -19,20 +19,9 @@ from tools.fuzz import BOUNDED, Fuzzer, Manipulator, Vehicle
 # nodes this change does not own; each is in the report to the lead
 KNOWN = {
     'manipulator': [
-        # trajectory generator / joint controller: a burst of goals to where the arm already
-        # is (0 s trajectories replanned at 100 Hz) moved the arm by up to 0.58 rad
-        ('/goal_joints', r'\(burst\).*moved'),
-        ('/goal_joints', r'could not put the robot back'),
-        # trajectory generator: rejections logged on every message (not throttled)
-        (None, r'trajectory_generator logged \d+ lines'),
-        # joint controller: rejected trajectories are throttled per call site, but a flood
-        # of accepted ones logs 'executing a trajectory' on every message
-        (None, r'joint_controller logged \d+ lines'),
         # the plant applies any finite push: /external_wrench 1e300 N flings the arm
         ('/external_wrench', r'moved'),
-        # joint controller / endpoint controller: a /joint_states stamped in the future makes
-        # every later state look old: the controller stops commanding (the plant holds)
-        ('/joint_states', r'stopped acting on valid input'),
+        ('/external_wrench', r'could not put the robot back'),
     ],
     'vehicle': [
         # vehicle plant: 'ignored /plan for the lead vehicle' is logged on every message

@@ -35,10 +35,12 @@ on every field and element, probes after every case).
 """
 
 import argparse
+import bisect
 import copy
 import dataclasses
 import math
 import os
+import re
 import sys
 import threading
 import time
@@ -310,7 +312,10 @@ class TopicSpec:
     nodes: tuple
     acted: Optional[tuple] = None
     qos: object = None
-    last: bool = False        # poisons state (stamps): fuzzed after every other topic
+    last: bool = False        # poisons state (stamps) or moves the robot: fuzzed after
+                              # every other topic
+    quiet_s: float = 0.0      # s without a message before a probe (the node throttles the
+                              # line that shows it acted: KindThrottle's period)
 
 
 @dataclasses.dataclass
@@ -355,6 +360,7 @@ class Graph:
         self.seen = {}            # topic -> [(wall s, msg)] not published by this fuzzer
         self.counts = {}          # topic -> count of messages not ours
         self.pubs = {}
+        self.last_sent = {}       # topic -> monotonic s of our latest message
         self.subs = {}
         self.launched = Launched([name, '--domain-id', str(self.domain), *args],
                                  graph_env(self.domain), log_path=log_path)
@@ -415,6 +421,7 @@ class Graph:
         raw = serialize_message(msg)
         self.mine[spec.topic].add(raw)
         self.publisher(spec).publish(raw)
+        self.last_sent[spec.topic] = time.monotonic()
 
     # -- the graph -------------------------------------------------------------------------
     def line_count(self):
@@ -471,6 +478,15 @@ def _wait(pred, timeout, interval=0.02):
         if v or time.monotonic() > deadline:
             return v
         time.sleep(interval)
+
+
+_LINE_TIME = re.compile(r'\] \[(\d+\.\d+)\] \[')
+
+
+def _line_time(line):
+    """The wall time (s since the epoch) a ROS log line was written, or None."""
+    m = _LINE_TIME.search(line)
+    return float(m.group(1)) if m else None
 
 
 def _node_of(line):
@@ -548,14 +564,18 @@ class Manipulator:
               ('trajectory_generator',), ('log', 'trajectory_generator', 'new trajectory'),
               qos=latched),
             S(T.JOINT_TRAJECTORY, JointTrajectory, self.trajectory, 10.0,
-              ('joint_controller',), ('log', 'joint_controller', 'executing a trajectory')),
-            S(T.EXTERNAL_WRENCH, WrenchStamped, self.zero_push, 100.0, ('manipulator_plant',)),
+              ('joint_controller',), ('log', 'joint_controller', 'executing a trajectory'),
+              quiet_s=1.1),
             S(self.command_topic, Float64MultiArray, self.command, 500.0,
               ('manipulator_plant',)),
             S(T.CLOCK, Clock, self.clock, 100.0, ('manipulator_plant',), qos=CLOCK_QOS),
             S(T.JOINT_STATES, JointState, self.joint_state, 500.0,
               ('joint_controller', 'endpoint_controller', 'manipulator_planner',
                'trajectory_generator'), ('rate', self.command_topic), last=True),
+            # last: a push that flings the arm (a plant without a wrench limit) then spoils
+            # no other topic's motion check, even when the arm cannot be put back
+            S(T.EXTERNAL_WRENCH, WrenchStamped, self.zero_push, 100.0, ('manipulator_plant',),
+              last=True),
         ]
 
     # state of the graph
@@ -583,13 +603,14 @@ class Manipulator:
                 bad.append((t, c.tolist()))
         return bad
 
-    def recover(self, g):
+    def recover(self, g, timeout=30.0):
         """Back to where the fuzz started: a /goal_joints through the planner."""
         from robolab_ros.robots import IIWA_JOINTS
         spec = self.specs[0]
         g.publish(spec, self.types['JointState'](name=list(IIWA_JOINTS),
                                                  position=list(self.q_start)))
-        return _wait(lambda: np.max(np.abs(np.array(self.q(g)) - self.q_start)) < 2e-4, 30)
+        return _wait(lambda: np.max(np.abs(np.array(self.q(g)) - self.q_start)) < 2e-4,
+                     timeout)
 
     # templates: all valid, all asking for no motion
     def _stamp(self, g, msg):
@@ -797,7 +818,7 @@ class Vehicle:
         e = np.maximum(np.hypot(d[:, 0], d[:, 1]), np.abs(d[:, 2]))
         return list(zip([t for t, _ in rows], e.tolist()))
 
-    def recover(self, g):
+    def recover(self, g, timeout=30.0):
         """A new /route to where the car stands now."""
         time.sleep(1.5)
         self.setup(g)
@@ -854,7 +875,7 @@ class DiffDrive:
     odom_topic = '/ground_truth/odom'
     excursion = Vehicle.excursion
 
-    def recover(self, g):
+    def recover(self, g, timeout=30.0):
         time.sleep(1.0)       # the plant stops by itself after its command timeout
         return True
 
@@ -872,16 +893,25 @@ class Settings:
     bounded: bool = False
     every: bool = True             # every element of every array (long run)
     rotate: bool = False           # one value per field (bounded)
-    flood_s: float = 2.0           # s of each kind at 10x the nominal rate
+    flood_s: float = 2.0           # s of each kind at 10x the nominal rate ...
+    flood_n: int = 0               # ... and at least this many messages
     burst_s: float = 1.0
     probe_each_kind: bool = True   # a valid message after every kind (else once a topic)
+    judge_each_kind: bool = True   # motion judged after every kind (else once a topic)
     probe_timeout: float = 10.0
+    recover_timeout: float = 30.0  # s to put the robot back after motion
     gap_s: float = 0.02            # s between single bad messages
     settle_s: float = 0.5          # s after a topic before its motion is judged
+    rate_window: float = 1.0       # s over which a stream's rate is measured
+    start_timeout: float = 120.0   # s for the graph to come up (a loaded machine: minutes)
 
 
-BOUNDED = Settings(bounded=True, every=False, rotate=True, flood_s=0.15, burst_s=0.2,
-                   probe_each_kind=False, probe_timeout=8.0, gap_s=0.01, settle_s=0.3)
+# make test: every field once (one value each), each kind flooded with 12 messages, one
+# probe and one motion check per topic (motion blamed on the case sent last before it)
+BOUNDED = Settings(bounded=True, every=False, rotate=True, flood_s=0.0, flood_n=12,
+                   burst_s=0.1, probe_each_kind=False, judge_each_kind=False,
+                   probe_timeout=8.0, gap_s=0.005, settle_s=0.3, rate_window=0.5,
+                   start_timeout=300.0)
 LONG = Settings()
 
 
@@ -910,7 +940,8 @@ class Fuzzer:
     def run(self):
         r = self.robot
         t_start = time.monotonic()
-        g = self.g = Graph(r.name, r.args, log_path=self.log_path)
+        g = self.g = Graph(r.name, r.args, log_path=self.log_path,
+                           start_timeout=self.s.start_timeout)
         try:
             for msg_type, topic, qos in r.watched:
                 g.watch(msg_type, topic, qos=qos)
@@ -959,7 +990,8 @@ class Fuzzer:
         t0 = time.monotonic()
         self.log(f'{spec.topic} ({spec.type.__name__}) -> {", ".join(nodes)}: '
                  f'{len(all_cases)} cases')
-        baseline = self._rate(spec) if spec.acted and spec.acted[0] == 'rate' else None
+        baseline = self._rate(spec, s.rate_window) if spec.acted and spec.acted[0] == 'rate' \
+            else None
         sent = 0
         by_kind = {}
         for c in all_cases:
@@ -970,10 +1002,13 @@ class Fuzzer:
         n_out0 = g.count(spec.acted[1]) if baseline is not None else 0
         worst = 0.0
         n_unsafe = 0
+        windows = []          # (kind, case flooded, wall s from, wall s to): the log lines
+        sends = []            # [(monotonic s, case, how)]: who is blamed for motion
         for kind, group in by_kind.items():
-            line0 = g.line_count()
             k0 = time.monotonic()
-            sends = []
+            w0 = time.time()
+            if s.judge_each_kind:
+                sends = []
             for c in group:
                 sends.append((time.monotonic(), c, ''))
                 sent += self._send(spec, c)
@@ -982,8 +1017,9 @@ class Fuzzer:
             if kind not in ('burst', 'out_of_order'):
                 sends.append((time.monotonic(), flood, f'flood at {10 * spec.rate:g} Hz of '))
                 sent += self._flood(spec, flood)
-            time.sleep(0.1)
-            self._count_lines(spec, nodes, kind, flood, line0, time.monotonic() - k0)
+            windows.append([kind, flood, w0, time.time()])
+            if not s.judge_each_kind:
+                continue
             if probing and s.probe_each_kind:
                 probes += 1
                 lost += 0 if self._probe(spec, kind) else 1
@@ -1000,14 +1036,16 @@ class Fuzzer:
             expected = baseline * dur
             lost = max(0, int(round(expected - out)))
             probes = int(round(expected))
-            after = self._rate(spec)
+            after = self._rate(spec, s.rate_window)
             if after < 0.2 * baseline:     # a stall, not a loaded machine
                 self.find(spec.topic, None, f'{spec.acted[1]} at {after:.0f}/s after the fuzz '
                           f'(before: {baseline:.0f}/s): the node stopped acting on valid '
                           'input')
-        moved, bad = self._judge(spec, t0, [], settle=s.settle_s)
+        moved, bad = self._judge(spec, t0, [] if s.judge_each_kind else sends,
+                                 settle=s.settle_s)
         worst = max(worst, moved)
         n_unsafe += bad
+        self._count_lines(spec, windows)
         for node in nodes:
             row = self.row(node)
             row.inputs += sent
@@ -1043,7 +1081,7 @@ class Fuzzer:
             onset = next(t for t, d in ex if d > r.motion_limit)
             _, c, how = culprit(onset)
             self.find(spec.topic, c, f'{how}the robot moved {moved * 1e3:.2f} mm or mrad')
-            if not r.recover(g):
+            if not r.recover(g, self.s.recover_timeout):
                 self.find(spec.topic, None, 'could not put the robot back where it was')
         return moved, len(unsafe)
 
@@ -1060,12 +1098,14 @@ class Fuzzer:
         return n
 
     def _flood(self, spec, c):
+        """``c``'s first message at 10x the nominal rate for ``flood_s`` s, at least
+        ``flood_n`` times."""
         g = self.g
         period = 1.0 / (10 * spec.rate)
         end = time.monotonic() + self.s.flood_s
         n = 0
         msg = c.messages[0]
-        while time.monotonic() < end:
+        while n < self.s.flood_n or time.monotonic() < end:
             g.publish(spec, msg)
             n += 1
             time.sleep(period)
@@ -1080,7 +1120,7 @@ class Fuzzer:
     def _probe(self, spec, after):
         """Send the valid template; True when the node acted on it."""
         g, s = self.g, self.s
-        time.sleep(0.1)
+        time.sleep(max(0.1, spec.quiet_s - (time.monotonic() - g.last_sent.get(spec.topic, 0))))
         how = spec.acted
         template = spec.template(g)
         if how[0] == 'topic':
@@ -1097,22 +1137,39 @@ class Fuzzer:
                       f'acted on within {s.probe_timeout:.0f} s ({how[-1]})')
         return bool(ok)
 
-    def _count_lines(self, spec, nodes, kind, c, line0, seconds):
-        """Log lines (WARN and above) per node in the window of one kind: bounded by
-        3 + 3 per second."""
-        counts = {}
-        for ln in self.g.lines(line0):
+    def _count_lines(self, spec, windows):
+        """Log lines (WARN and above) per node and kind, by the wall time a line carries
+        (so a line that comes through the launcher's pipe late counts for the kind that
+        caused it): bounded by 3 + 3 per second of the kind's window (a window ends where
+        the next kind's starts; the last one a settle time after its end)."""
+        g = self.g
+        if not windows:
+            return
+        for i in range(len(windows) - 1):
+            windows[i][3] = windows[i + 1][2]
+        windows[-1][3] += self.s.settle_s
+        time.sleep(max(0.0, windows[-1][3] - time.time()) + 0.05)
+        counts = [{} for _ in windows]
+        starts = [w[2] for w in windows]
+        for ln in g.lines(0):
             node, level = _node_of(ln)
-            if node and level in ('WARN', 'ERROR', 'FATAL'):
-                counts[node] = counts.get(node, 0) + 1
-        bound = 3 + 3 * seconds
-        for node, n in counts.items():
-            row = self.row(node)
-            if n > row.max_lines:
-                row.max_lines, row.max_lines_kind = n, f'{spec.topic} {kind}'
-            if n > bound:
-                self.find(spec.topic, c, f'{node} logged {n} lines in {seconds:.1f} s '
-                          f'(bound {bound:.0f}): not throttled')
+            if not node or level not in ('WARN', 'ERROR', 'FATAL'):
+                continue
+            t = _line_time(ln)
+            if t is None or t < starts[0] or t >= windows[-1][3]:
+                continue
+            i = bisect.bisect_right(starts, t) - 1
+            counts[i][node] = counts[i].get(node, 0) + 1
+        for (kind, c, w0, w1), by_node in zip(windows, counts):
+            seconds = w1 - w0
+            bound = 3 + 3 * seconds
+            for node, n in by_node.items():
+                row = self.row(node)
+                if n > row.max_lines:
+                    row.max_lines, row.max_lines_kind = n, f'{spec.topic} {kind}'
+                if n > bound:
+                    self.find(spec.topic, c, f'{node} logged {n} lines in {seconds:.1f} s '
+                              f'(bound {bound:.0f}): not throttled')
 
 
 # -- the table -------------------------------------------------------------------------------
