@@ -507,6 +507,10 @@ def test_joint_controller_acts_again_after_its_clock_went_back(jump):
         assert after >= 400 - 125 - 20, after
         rows = np.array(commands.rows[before:])
         assert np.max(np.abs(rows - held)) < 0.01          # held, no jump back or on
+        # the diagnostics say so; the jump ahead is a gap, not 500 000 skipped states
+        counts = node.diag.counts
+        assert counts['joint states clock re-anchored'] == 1, counts
+        assert counts.get('skipped joint states', 0) < 10, counts
         # a new trajectory on the new clock runs to its goal
         goal2 = held + np.array([0, 0.05, 0, 0, 0, 0, 0])
         node._on_trajectory(_trajectory(goal2, 0.3))

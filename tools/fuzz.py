@@ -25,13 +25,17 @@ It watches, without counting its own messages (they are told apart by their exac
 - motion: the robot holds still (it is given nothing to do): joints within 1 mrad, a vehicle
   base within 1 mm and 1 mrad of where each topic's fuzz found it;
 - log lines: per node and kind of bad input, at most ``3 + 3 x seconds`` lines (a throttled
-  warning is one line a second; an unthrottled one is one per message).
+  warning is one line a second; an unthrottled one is one per message), counted by the wall
+  time each line carries, so a line that comes through the launcher's pipe late still counts
+  for the kind that caused it.
 
 It prints one table row per node (inputs tried, crashes, unsafe commands, lost valid
 messages, largest log lines per kind, largest motion) and the findings, one line each
 (topic, field, value, what happened). ``--bounded`` is the short run ``make test`` uses
-(every field once, one value each, short floods); the default is the long run (every value
-on every field and element, probes after every case).
+(every field once, one value each; each kind flooded with 12 messages; one probe and one
+motion check per topic, the motion blamed on the case sent last before it began); the
+default is the long run (every value on every field and every array element, 2 s
+floods, a probe and a motion check after every kind).
 """
 
 import argparse

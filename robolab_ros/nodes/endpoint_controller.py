@@ -403,6 +403,7 @@ class EndpointControllerNode(Node):
             effort = self._effort(tau)            # F_m from the joint torques (4.9)
         last = self.loop.last_t
         law_dt = None
+        pause = 0.0
         if last is not None and t > last:
             pause, law_dt = self.gaps.gap(t - last, self.p.max_input_gap)
             self.loop.pause(pause)
@@ -419,7 +420,8 @@ class EndpointControllerNode(Node):
                                    f'present pose', throttle_duration_sec=1.0)
         out = tick.command
         if out is not None:
-            self.gaps.update(t - last)
+            if not pause:
+                self.gaps.update(t - last)   # a gap (or a jump ahead) is not skipped states
             if out.command is not None:
                 self.cmd_pub.publish(self.command.encode(out.command))
                 self.rate_out.count()

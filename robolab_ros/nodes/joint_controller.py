@@ -367,9 +367,11 @@ class JointController(Node):
             first = dt is None
         law_dt = dt
         if not first:
-            self.gaps.update(dt)
             pause, law_dt = self.gaps.gap(dt, self.p.max_input_gap)
-            self.traj_exec.pause(pause)
+            if pause:
+                self.traj_exec.pause(pause)
+            else:
+                self.gaps.update(dt)     # a gap (or a jump ahead) is not skipped states
         self.last_stamp, self.last_q = t, q
         self.last_wall = time.monotonic()
         sample = self.traj_exec.update(t, q, qd)
