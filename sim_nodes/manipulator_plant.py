@@ -90,6 +90,7 @@ from robolab_ros.ros.params import ParameterError, declare_all
 from robolab_ros.ros.runtime import run_node, running
 from robolab_ros.robots import resolve_urdf
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
+from robolab_ros.ros.latest import PolledSubscription
 from robolab_ros.ros.qos import CLOCK_QOS
 from robolab_ros.ros.topics import (CLOCK, COMMAND_TOPICS, EXTERNAL_WRENCH, FORCE_TORQUE,
                                     JOINT_STATES)
@@ -355,7 +356,9 @@ class ManipulatorSim:
         state = None
         if self.step_count >= self._next_check and not guard.holding and \
                 self.interface != 'position':
-            state = self.read_state()
+            states = pb.getJointStates(self.robot, self.idx)
+            state = (np.array([s[0] for s in states]), np.array([s[1] for s in states]),
+                     np.array([s[3] for s in states]))
             self._enforce(state[0], state[1])
         if self.finite:
             return self._apply_finite(state)
@@ -392,17 +395,11 @@ class ManipulatorSim:
         """The envelope's state-dependent limits on a velocity or effort command
         (:meth:`JointEnvelope.limit`); far from every limit, the next check waits for as
         many steps as no joint can reach its braking zone in."""
-        env, dt = self.envelope, self.p.time_step
-        quiet = env.quiet_periods(q, dt)
-        if quiet > 0 and not (np.abs(v) > env.velocity).any():
-            self._next_check = self.step_count + quiet
-            target = self.command
-        else:
-            self._next_check = self.step_count + 1
-            target = env.limit(self.command, q, v, dt)
-            if (target != self.command).any():
-                self.limited_steps += 1
-        if target is self.target or np.array_equal(target, self.target):
+        target, quiet = self.envelope.limit_and_quiet(self.command, q, v, self.p.time_step)
+        self._next_check = self.step_count + max(quiet, 1)
+        if quiet == 0 and (target != self.command).any():
+            self.limited_steps += 1
+        if target is self.target or not (target != self.target).any():
             return
         self.target = target
         self._motors_dirty = True
@@ -529,10 +526,11 @@ class ManipulatorPlant(Node):
         self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
         self.ft_pub = self.create_publisher(WrenchStamped, FORCE_TORQUE, 10)
         # commands and states as CDR bytes (ros/cdr.py): no Python message per period
-        self.cmd_sub = self.create_subscription(
-            Float64MultiArray, COMMAND_TOPICS[self.interface], self._on_command, 10, raw=True)
-        self.push_sub = self.create_subscription(WrenchStamped, EXTERNAL_WRENCH, self._on_push,
-                                                 10)
+        # both are read by the stepping loop itself (PolledSubscription: no executor event
+        # queue to grow between its 20 Hz spins)
+        self.cmd_sub = PolledSubscription(self, Float64MultiArray,
+                                          COMMAND_TOPICS[self.interface], 10, raw=True)
+        self.push_sub = PolledSubscription(self, WrenchStamped, EXTERNAL_WRENCH, 10)
         self.diag = NodeDiagnostics(self, report=self._report, timer=False)
         self.rate_states = self.diag.rate('joint_states out')
         self.rate_commands = self.diag.rate('commands in')
@@ -577,11 +575,11 @@ class ManipulatorPlant(Node):
 
     def _poll_commands(self):
         """Take every command waiting in the subscription's queue (the newest one wins)."""
-        for raw, info in _take_all(self.cmd_sub):
+        for raw, info in self.cmd_sub.take_all():
             self._on_command(raw, info.get('source_timestamp'))
 
     def _poll_pushes(self):
-        for msg, _ in _take_all(self.push_sub):
+        for msg, _ in self.push_sub.take_all():
             self._on_push(msg)
 
     def _on_push(self, msg):
@@ -761,16 +759,6 @@ class AnswerStats:
         self.states = self.answered = 0
         self.latencies = []
         return out
-
-
-def _take_all(sub):
-    """Every (message, info) waiting in subscription ``sub``, taken without an executor."""
-    while True:
-        with sub.handle:
-            taken = sub.handle.take_message(sub.msg_type, sub.raw)
-        if taken is None:
-            return
-        yield taken
 
 
 def _steps_per(rate, time_step, name):

@@ -160,11 +160,11 @@ class JointEnvelope:
       (a = ``deceleration`` per joint, rad/s^2, h = ``horizon`` periods; a = inf, h = 1:
       ros2_control's (upper - q) / dt); past a limit v_hi < 0 drives the joint back (the
       band aims ``margin`` rad inside the limits, as soft limits lie inside the hard ones);
-    - effort: with ``brake_gain`` k (N m s/rad per joint), JointSoftLimiter's rule inside the
-      braking zone (a joint within its stopping distance of a limit, or beyond its velocity
-      limit): k (v_lo - v) <= tau <= k (v_hi - v), clamped to +-effort -- a brake that lands
-      the joint on its limit; without it JointSaturationLimiter's rule: no effort outward at
-      or past a position limit, or beyond the velocity limit.
+    - effort: with ``brake_gain`` k (N m s/rad per joint), JointSoftLimiter's rule in the
+      braking zone (where the band above is below the velocity limit: within the stopping
+      distance of a limit): k (v_lo - v) <= tau <= k (v_hi - v), clamped to +-effort -- a
+      brake that lands the joint on its limit; without it JointSaturationLimiter's rule: no
+      effort outward at or past a position limit, or beyond the velocity limit.
 
     :meth:`quiet_periods` says for how many periods of ``dt`` no joint can reach its braking
     zone (at its velocity limit), so a plant need not read its state every step far from
@@ -208,6 +208,7 @@ class JointEnvelope:
         # stopping distance from the velocity limit (0 when either is unlimited)
         self.stop_distance = np.where(np.isfinite(zone), zone, 0.0)
         self.note = None
+        self._dt = None
         # inside(): |x - mid| <= half is False for NaN and +-inf too (half is finite)
         lo = np.where(np.isfinite(self.lo), self.lo, -1e300)
         hi = np.where(np.isfinite(self.hi), self.hi, 1e300)
@@ -248,53 +249,73 @@ class JointEnvelope:
                 f'{self.max_step:g} rad')
 
     # -- with the measured state -----------------------------------------------------------
+    # Both sides of every joint at once, as 2n vectors [upper side; lower side] (q -> -q on
+    # the lower side), so that a check costs a dozen numpy calls, not one per joint.
+    def _stacked(self, dt):
+        if dt != self._dt:
+            big = 1e300                     # finite stand-in for "no limit": no inf * 0
+            t = self.horizon * dt
+            vel = np.minimum(self.velocity, big)
+            self._dt, self._inv_t = dt, 1.0 / t
+            self._bounds = np.minimum(np.concatenate((self.upper - self.margin,
+                                                      -(self.lower + self.margin))), big)
+            self._vel2 = np.tile(vel, 2)
+            self._a2x = np.tile(self._a2, 2)
+            self._reach2 = np.tile(self.stop_distance + vel * t, 2)
+            self._inv_run2 = 1.0 / (self._vel2 * dt)        # periods per rad at the limit
+            self._e2 = np.tile(np.minimum(self.effort, big), 2)
+            self._k2 = None if self.brake_gain is None else np.tile(self.brake_gain, 2)
+        return self
+
+    def _band(self, q, dt):
+        """(d, band): distances to the (soft) limits and the speed allowed towards each,
+        [upper side; lower side]."""
+        s = self._stacked(dt)
+        d = s._bounds - np.concatenate((q, -q))
+        band = np.minimum(np.minimum(s._vel2, d * s._inv_t),
+                          np.sqrt(s._a2x * np.maximum(d, 0.0)))
+        return d, band
+
     def velocity_band(self, q, dt):
         """(v_lo, v_hi), rad/s: the velocities that stop each joint at its limits (above)."""
-        d_hi, d_lo = self.upper - self.margin - q, q - self.lower - self.margin
-        a2, t = self._a2, self.horizon * dt
-        v_hi = np.minimum(np.minimum(self.velocity, d_hi / t),
-                          np.sqrt(a2 * np.maximum(d_hi, 0.0)))
-        v_lo = np.minimum(np.minimum(self.velocity, d_lo / t),
-                          np.sqrt(a2 * np.maximum(d_lo, 0.0)))
-        return -v_lo, v_hi
+        n = len(self.names)
+        band = self._band(q, dt)[1]
+        return -band[n:], band[:n]
 
-    def in_zone(self, q, v, dt):
-        """Per joint: within its stopping distance (plus one period at the velocity limit) of
-        a limit, or beyond its velocity limit."""
-        reach = self.stop_distance + self.velocity * self.horizon * dt
-        return ((self.upper - q < reach) | (q - self.lower < reach)
-                | (np.abs(v) > self.velocity))
+    def _quiet(self, d):
+        periods = float(((d - self._reach2) * self._inv_run2).min())
+        return int(min(periods, 1e9)) if periods > 0 else 0
 
     def quiet_periods(self, q, dt):
         """How many periods of ``dt`` pass before any joint, at its velocity limit, can enter
         its braking zone (0: one is in it)."""
-        reach = self.stop_distance + self.velocity * self.horizon * dt
-        room = np.minimum(self.upper - q, q - self.lower) - reach
-        with np.errstate(invalid='ignore', divide='ignore'):
-            periods = np.min(room / (self.velocity * dt))
-        if not periods > 0:
-            return 0
-        return int(min(periods, 1e9))
+        return self._quiet(self._band(q, dt)[0])
 
     def limit(self, command, q, v, dt):
         """The command of a velocity or effort interface with the state-dependent rules
         (above) applied, for the coming period ``dt`` s; position commands unchanged."""
+        return self.limit_and_quiet(command, q, v, dt)[0]
+
+    def limit_and_quiet(self, command, q, v, dt):
+        """(:meth:`limit`, :meth:`quiet_periods`) in one pass."""
+        if self.interface == 'position':
+            return command, 0
+        n = len(self.names)
+        d, band = self._band(q, dt)
+        quiet = self._quiet(d)
         if self.interface == 'velocity':
-            v_lo, v_hi = self.velocity_band(q, dt)
-            return np.minimum(np.maximum(command, v_lo), v_hi)
-        if self.interface != 'effort':
-            return command
-        if self.brake_gain is None:          # JointSaturationLimiter's rule
+            return np.minimum(np.maximum(command, -band[n:]), band[:n]), quiet
+        if self._k2 is None:                 # JointSaturationLimiter's rule
             hi = np.where(((q >= self.upper) & (v >= 0)) | (v > self.velocity), 0.0, self.effort)
             lo = np.where(((q <= self.lower) & (v <= 0)) | (v < -self.velocity), 0.0,
                           -self.effort)
-            return np.minimum(np.maximum(command, lo), hi)
-        v_lo, v_hi = self.velocity_band(q, dt)
-        k = self.brake_gain
-        hi = np.minimum(np.maximum(k * (v_hi - v), -self.effort), self.effort)
-        lo = np.minimum(np.maximum(k * (v_lo - v), -self.effort), self.effort)
-        braked = np.minimum(np.maximum(command, lo), hi)
-        return np.where(self.in_zone(q, v, dt), braked, command)
+            return np.minimum(np.maximum(command, lo), hi), quiet
+        # JointSoftLimiter's rule where the band binds (below the velocity limit): the effort
+        # towards a limit at most k (band - speed towards it); elsewhere the static clip
+        e2 = self._e2
+        r = np.minimum(np.maximum(self._k2 * (band - np.concatenate((v, -v))), -e2), e2)
+        r = np.where(band < self._vel2, r, e2)
+        return np.minimum(np.maximum(command, -r[n:]), r[:n]), quiet
 
 
 class CommandGuard:
