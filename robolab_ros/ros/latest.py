@@ -6,7 +6,8 @@ of a core here), and even a subscription nobody spins costs its process the DDS 
 (~3 %). :class:`LatestMessage` subscribes only while the node needs the topic
 (:meth:`open` ... :meth:`close`), with a KEEP_LAST depth-1 subscription that no executor
 spins (it belongs to a hidden helper node of the same context), so DDS keeps only the newest
-sample and nothing runs in Python until :meth:`take` reads it.
+sample and nothing runs in Python until :meth:`take` reads it. :class:`PolledSubscription`
+is the same for a node that reads every message of a topic in its own loop (a plant).
 """
 
 import math
@@ -15,6 +16,22 @@ import time
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 POLL_S = 0.002
+
+
+def helper_node(node):
+    """The hidden helper node of ``node`` (created on first use, one per node): it holds the
+    subscriptions of this module, and no executor spins it. Named ``_<node>_latest`` (a
+    leading underscore hides it from node listings, as ROS 2 does for hidden nodes);
+    ``use_global_arguments=False``, so a command-line remap of ``__node`` does not rename it
+    too."""
+    helper = getattr(node, '_robolab_latest_helper', None)
+    if helper is None:
+        from rclpy.node import Node
+        helper = Node(f'_{node.get_name()}_latest', namespace=node.get_namespace(),
+                      context=node.context, start_parameter_services=False,
+                      use_global_arguments=False, enable_rosout=False)
+        node._robolab_latest_helper = helper
+    return helper
 
 
 class LatestMessage:
@@ -26,12 +43,7 @@ class LatestMessage:
     """
 
     def __init__(self, node, msg_type, topic, reliability=ReliabilityPolicy.RELIABLE):
-        from rclpy.node import Node
-
-        # use_global_arguments=False: a command-line remap of __node must not rename it
-        self._node = Node(f'_{node.get_name()}_latest', namespace=node.get_namespace(),
-                          context=node.context, start_parameter_services=False,
-                          use_global_arguments=False, enable_rosout=False)
+        self._node = helper_node(node)
         self._type, self._topic = msg_type, topic
         self._qos = QoSProfile(depth=1, reliability=reliability)
         self._sub = None
@@ -99,4 +111,35 @@ class LatestMessage:
         return math.inf if self._taken_at is None else time.monotonic() - self._taken_at
 
     def destroy(self):
-        self._node.destroy_node()
+        self._node.destroy_subscription(self.sub)
+
+
+class PolledSubscription:
+    """``PolledSubscription(node, Float64MultiArray, topic, 10, raw=True)``: a subscription
+    its node reads in its own loop with :meth:`take_all`, never through an executor.
+
+    A subscription of a node the EventsExecutor spins queues one executor event per message;
+    a node that takes the messages itself and spins its executor more slowly than they come
+    (the plant: 500 Hz commands, parameter services spun at 20 Hz) grows that queue without
+    end (~150 B a message: the plant grew ~270 MB an hour, measured). This subscription
+    belongs to the node's hidden helper (``_<node>_latest``, as :class:`LatestMessage`'s:
+    graph checks count it for the node), which no executor spins; the topic is resolved with
+    the node's own remappings."""
+
+    def __init__(self, node, msg_type, topic, qos, raw=False):
+        self._node = helper_node(node)
+        self.sub = self._node.create_subscription(
+            msg_type, node.resolve_topic_name(topic), lambda _msg: None, qos, raw=raw)
+
+    def take_all(self):
+        """Every (message, info) waiting, oldest first."""
+        sub = self.sub
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            yield taken
+
+    def destroy(self):
+        self._node.destroy_subscription(self.sub)
