@@ -10,3 +10,5 @@ diff_drive_plant:
     odom_rate: 100.0
     real_time_factor: 1.0
     command_timeout: 0.5
+    max_speed: 1.0         # m/s, linear.x beyond it is clipped (the husky's top speed)
+    max_yaw_rate: 2.0      # rad/s, angular.z beyond it is clipped

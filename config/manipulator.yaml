@@ -19,6 +19,7 @@ manipulator_plant:
     publish_rate: 500.0
     real_time_factor: 1.0
     command_timeout: 0.5
+    max_position_step: 0.5   # rad: a position command farther than this from the arm is refused
     clock_rate: 100.0        # Hz of sim time; nodes take their time from message stamps
     # SCHED_FIFO (ros2_control's thread_priority): the plant and the controllers preempt
     # other work when a message wakes them; 0 = normal scheduling (README "Real time")
