@@ -331,6 +331,12 @@ class ManipulatorSim:
         if f.shape != (3,) or m.shape != (3,) or not (np.all(np.isfinite(f))
                                                      and np.all(np.isfinite(m))):
             return f'non-finite or malformed wrench force {f.tolist()} torque {m.tolist()}'
+        f_max = self.p.max_external_force
+        if np.linalg.norm(f) > f_max or np.linalg.norm(m) > 0.1 * f_max:
+            # a test input, not a command: beyond the bound it is a mistake (1e300 N flung
+            # the arm 6 rad in the fuzz), not a push to simulate
+            return (f'force {f.tolist()} N / torque {m.tolist()} N m beyond max_external_force '
+                    f'{f_max:g} N ({0.1 * f_max:g} N m)')
         self.push = (f, m, self.step_count)
         return None
 

@@ -86,6 +86,9 @@ MANIPULATOR_PLANT = {
                              'on this link and the links after it'),
     'external_wrench_timeout': Param(0.1, 's of sim time a /external_wrench push lasts '
                                      'after its last message', positive),
+    'max_external_force': Param(500.0, 'N: a /external_wrench push with a larger force '
+                                '(or a torque larger than a tenth of it in N m) is dropped',
+                                positive),
     # contact surface (a wall or table): a fixed box
     'contact_surface': Param(False, 'add the contact surface box to the world'),
     'surface_position': Param([0.75, 0.0, 0.2], 'box centre in the world (= base) frame, m',

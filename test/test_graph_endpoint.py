@@ -608,3 +608,14 @@ def test_manipulator_graph_joint_mode_pose_only(tmp_path):
         launched.kill()
         probe.close()
 
+
+
+def test_a_push_beyond_max_external_force_is_dropped_with_the_reason():
+    # the fuzz sent 1e300 N: applied, it flung the arm 6 rad
+    s = sim()
+    reason = s.set_external_wrench([1e300, 0.0, 0.0], [0.0, 0.0, 0.0])
+    assert reason is not None and 'max_external_force 500 N' in reason, reason
+    assert s.set_external_wrench([0.0, 0.0, 0.0], [0.0, 60.0, 0.0]) is not None  # > 50 N m
+    assert s.push is None
+    assert s.set_external_wrench([0.0, 400.0, 0.0], [0.0, 0.0, 40.0]) is None
+    s.close()
