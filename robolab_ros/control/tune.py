@@ -88,8 +88,11 @@ def sim_step(joint, step=0.2, duration=2.0, settle=0.5, rate=500.0, delay=0.002,
     if not (math.isfinite(step) and step != 0):
         raise InputError(f'step must be a finite, non-zero angle in rad; got {step}')
     values = {k: v.default for k, v in MANIPULATOR_PLANT.items()}
+    # the plant's envelope refuses a position jump beyond max_position_step: an open-loop
+    # step test asks for exactly such a jump, on purpose
     values.update(command_interface='position', motor_loop=motor_loop,
-                  servo_damping_ratio=servo_damping_ratio)
+                  servo_damping_ratio=servo_damping_ratio,
+                  max_position_step=max(values['max_position_step'], 2.0 * abs(step)))
     values.update(overrides or {})
     if joint not in values['joints']:
         raise InputError(f'joint {joint!r} is not a joint of the arm; expected one of '
