@@ -13,6 +13,12 @@ publishes one command on the forward-command topic of its ``command_interface``.
   position or velocity interface through a reference model; PD + gravity compensation
   (3.6), its inertia-weighted form, or computed torque on the effort interface):
   :mod:`robolab_ros.control.joint_control`.
+- Bad input (found by tools/fuzz.py): a trajectory longer, or starting later, than
+  ``max_trajectory_duration`` is refused; a first point less than a tick after the start is
+  taken at the start; a state older than the last is ignored unless such states keep coming
+  (a clock reset, a state stamped ahead): then the clock is re-anchored on them
+  (:meth:`~robolab_ros.ros.diagnostics.InputGaps.went_back`) and the trajectory given up.
+  Its lines, accepted trajectories too, are one a second per kind.
 
 With ``accept_goal_joints`` the node also takes ``/goal_joints`` (sensor_msgs/JointState,
 a subset of the joints allowed) and moves there by a one-point trajectory timed by the
