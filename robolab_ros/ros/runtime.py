@@ -10,6 +10,7 @@ import os
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
@@ -46,6 +47,40 @@ def preload_type_support():
 
 
 preload_type_support()
+
+
+def _guard_clock_callback():
+    """Make rclpy's TimeSource drop a /clock message it cannot hold instead of raising.
+
+    ``Time.from_msg`` raises ValueError for a negative ``sec`` (or a ``nanosec`` of 1e9 or
+    more): inside rclpy's own /clock callback that exception ended every node on sim time
+    (the fuzz of issue 19, a /clock with sec = -2**31). Patched once, at import, before any
+    node subscribes; a dropped message leaves the clock at its last valid time, with one
+    warning a second on stderr."""
+    from rclpy.time_source import TimeSource
+
+    original = TimeSource.clock_callback
+    if getattr(original, '_robolab_guarded', False):
+        return
+    last_warning = [0.0]
+
+    def clock_callback(self, msg):
+        c = msg.clock
+        if c.sec < 0 or not 0 <= c.nanosec < 1_000_000_000:
+            now = time.monotonic()
+            if now - last_warning[0] >= 1.0:
+                last_warning[0] = now
+                print(f'dropped /clock: sec {c.sec}, nanosec {c.nanosec} is not a time '
+                      '(sec must be >= 0, nanosec in [0, 1e9)); the clock stays where it was',
+                      file=sys.stderr, flush=True)
+            return
+        original(self, msg)
+
+    clock_callback._robolab_guarded = True
+    TimeSource.clock_callback = clock_callback
+
+
+_guard_clock_callback()
 
 # Set by SIGINT/SIGTERM (see run_node): loops end between callbacks, then the context is
 # shut down, so no callback ever publishes into a dead context.
