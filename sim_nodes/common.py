@@ -16,9 +16,11 @@ class Bound:
         return lambda *a, **kw: fn(*a, physicsClientId=self.client, **kw)
 
 
-def spin_plant(node):
-    """``run_node``'s spin for a plant: its own stepping loop ``node.loop(executor)``."""
-    executor = make_executor(node.context)
+def spin_plant(node, executor_type=None):
+    """``run_node``'s spin for a plant: its own stepping loop ``node.loop(executor)``, with
+    the project's executor or ``executor_type(context=...)``."""
+    executor = make_executor(node.context) if executor_type is None else \
+        executor_type(context=node.context)
     executor.add_node(node)
     try:
         node.loop(executor)

@@ -90,7 +90,6 @@ from robolab_ros.ros.params import ParameterError, declare_all
 from robolab_ros.ros.runtime import run_node, running
 from robolab_ros.robots import resolve_urdf
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
-from robolab_ros.ros.latest import PolledSubscription
 from robolab_ros.ros.qos import CLOCK_QOS
 from robolab_ros.ros.topics import (CLOCK, COMMAND_TOPICS, EXTERNAL_WRENCH, FORCE_TORQUE,
                                     JOINT_STATES)
@@ -532,11 +531,13 @@ class ManipulatorPlant(Node):
         self.js_pub = self.create_publisher(JointState, JOINT_STATES, 10)
         self.ft_pub = self.create_publisher(WrenchStamped, FORCE_TORQUE, 10)
         # commands and states as CDR bytes (ros/cdr.py): no Python message per period
-        # both are read by the stepping loop itself (PolledSubscription: no executor event
-        # queue to grow between its 20 Hz spins)
-        self.cmd_sub = PolledSubscription(self, Float64MultiArray,
-                                          COMMAND_TOPICS[self.interface], 10, raw=True)
-        self.push_sub = PolledSubscription(self, WrenchStamped, EXTERNAL_WRENCH, 10)
+        # both are read by the stepping loop itself (_take_all); the executor that spins the
+        # rest at 20 Hz is a wait-set one (main): the EventsExecutor queued one event per
+        # 500 Hz command and handled one per spin, a queue (and memory) without end
+        self.cmd_sub = self.create_subscription(
+            Float64MultiArray, COMMAND_TOPICS[self.interface], self._on_command, 10, raw=True)
+        self.push_sub = self.create_subscription(WrenchStamped, EXTERNAL_WRENCH, self._on_push,
+                                                 10)
         self.diag = NodeDiagnostics(self, report=self._report, timer=False)
         self.rate_states = self.diag.rate('joint_states out')
         self.rate_commands = self.diag.rate('commands in')
@@ -581,11 +582,11 @@ class ManipulatorPlant(Node):
 
     def _poll_commands(self):
         """Take every command waiting in the subscription's queue (the newest one wins)."""
-        for raw, info in self.cmd_sub.take_all():
+        for raw, info in _take_all(self.cmd_sub):
             self._on_command(raw, info.get('source_timestamp'))
 
     def _poll_pushes(self):
-        for msg, _ in self.push_sub.take_all():
+        for msg, _ in _take_all(self.push_sub):
             self._on_push(msg)
 
     def _on_push(self, msg):
@@ -810,8 +811,23 @@ def _with_tool_tip(urdf, tip_link, offset, radius):
     return out
 
 
+def _take_all(sub):
+    """Every (message, info) waiting in subscription ``sub``, taken without an executor."""
+    while True:
+        with sub.handle:
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        if taken is None:
+            return
+        yield taken
+
+
 def main(args=None):
-    return run_node(ManipulatorPlant, args, spin_fn=spin_plant)
+    # a wait-set executor for the 20 Hz spins of parameter services and pushes: one per
+    # spin is all it needs, and unlike the EventsExecutor it keeps no queue of the commands
+    # the loop takes itself (~150 B each: the plant grew ~280 MB an hour)
+    from rclpy.executors import SingleThreadedExecutor
+    return run_node(ManipulatorPlant, args,
+                    spin_fn=lambda node: spin_plant(node, SingleThreadedExecutor))
 
 
 if __name__ == '__main__':

@@ -6,8 +6,7 @@ of a core here), and even a subscription nobody spins costs its process the DDS 
 (~3 %). :class:`LatestMessage` subscribes only while the node needs the topic
 (:meth:`open` ... :meth:`close`), with a KEEP_LAST depth-1 subscription that no executor
 spins (it belongs to a hidden helper node of the same context), so DDS keeps only the newest
-sample and nothing runs in Python until :meth:`take` reads it. :class:`PolledSubscription`
-is the same for a node that reads every message of a topic in its own loop (a plant).
+sample and nothing runs in Python until :meth:`take` reads it.
 """
 
 import math
@@ -113,33 +112,3 @@ class LatestMessage:
     def destroy(self):
         self._node.destroy_subscription(self.sub)
 
-
-class PolledSubscription:
-    """``PolledSubscription(node, Float64MultiArray, topic, 10, raw=True)``: a subscription
-    its node reads in its own loop with :meth:`take_all`, never through an executor.
-
-    A subscription of a node the EventsExecutor spins queues one executor event per message;
-    a node that takes the messages itself and spins its executor more slowly than they come
-    (the plant: 500 Hz commands, parameter services spun at 20 Hz) grows that queue without
-    end (~150 B a message: the plant grew ~270 MB an hour, measured). This subscription
-    belongs to the node's hidden helper (``_<node>_latest``, as :class:`LatestMessage`'s:
-    graph checks count it for the node), which no executor spins; the topic is resolved with
-    the node's own remappings."""
-
-    def __init__(self, node, msg_type, topic, qos, raw=False):
-        self._node = helper_node(node)
-        self.sub = self._node.create_subscription(
-            msg_type, node.resolve_topic_name(topic), lambda _msg: None, qos, raw=raw)
-
-    def take_all(self):
-        """Every (message, info) waiting, oldest first."""
-        sub = self.sub
-        while True:
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return
-            yield taken
-
-    def destroy(self):
-        self._node.destroy_subscription(self.sub)
