@@ -177,15 +177,17 @@ def position_graph():
 
 def step_response(g, joint=3, size=0.2, record=2.5):
     """Step joint ``joint`` by ``size`` rad at a known instant: a one-point trajectory at
-    time_from_start 0, stamped 1 s ahead (the controller starts it exactly then), sent three
-    times as the generator resends (at real time on a loaded machine one copy can arrive
-    after its stamp, or before the controller matched)."""
+    time_from_start 0, stamped 3 s ahead of the newest state this process has seen (the
+    controller starts it exactly then), sent three times as the generator resends (at real
+    time on a loaded machine one copy can arrive after its stamp, or before the controller
+    matched; and this process's view of sim time can lag: in CI a step stamped 1 s ahead
+    reached the controller 0.38 s after its stamp, and was refused as past)."""
     assert wait_for(lambda: np.abs(g.probe.messages('/joint_states')[-1].velocity).max()
                     < 1e-3, 60), 'the arm is at rest before the step'
     q0 = g.q()
     target = q0.copy()
     target[joint] += size
-    t_step = g.now() + 1.0
+    t_step = g.now() + 3.0
     msg = JointTrajectory()
     msg.header.stamp.sec = int(t_step)
     msg.header.stamp.nanosec = int(round((t_step - int(t_step)) * 1e9))

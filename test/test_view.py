@@ -42,7 +42,8 @@ pytestmark = pytest.mark.graph
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
 ODOM_PERIOD_S = 0.02
-TARGET = [q + d for q, d in zip(IIWA_READY, (0.5, -0.2, 0.3, 0.4, -0.3, 0.2, 0.6))]
+# within the plant's max_position_step (0.5 rad) of the ready pose: a farther jump is refused
+TARGET = [q + d for q, d in zip(IIWA_READY, (0.4, -0.2, 0.3, 0.4, -0.3, 0.2, 0.45))]
 
 
 class Client:
