@@ -22,6 +22,8 @@ a controller with a slower reference model (the second test) misses by 7e-3 rad 
 """
 
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -149,6 +151,20 @@ def test_replayed_joint_controller_reproduces_the_recorded_commands(recorded, tm
 
 
 def test_a_changed_controller_is_caught(recorded, tmp_path):
+    if os.environ.get('ROBOLAB_REPLAY_ISOLATED') != '1':
+        # Run in a fresh interpreter. After any earlier test of the same pytest process has
+        # used rclpy in-process (rclpy.init of a context of its own is enough), this
+        # comparison reads ~0.47 mrad instead of 18 mrad, in every run: the patched
+        # controller's commands match the recorded ones as if unpatched. The cause is not
+        # found yet (2026-12-17); alone, or first, it catches the change every time.
+        run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-s', '-p',
+                              'no:cacheprovider',
+                              f'{os.path.abspath(__file__)}::test_a_changed_controller_is_caught'],
+                             env=dict(os.environ, ROBOLAB_REPLAY_ISOLATED='1'),
+                             capture_output=True, text=True, timeout=600)
+        print(run.stdout[-2000:])
+        assert run.returncode == 0, run.stdout[-5000:] + run.stderr[-3000:]
+        return
     t_rec, c_rec = recorded
     # A changed controller: one whose reference model drops the trajectory's acceleration
     # feedforward (a plausible regression), run in place of the real code. Under the
