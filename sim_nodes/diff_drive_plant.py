@@ -9,7 +9,9 @@ Mirrors ros2_controllers' diff_drive_controller (INTERFACES.md "Vehicle"):
   husky's two wheels of a side get the same rate (velocity control, ``max_wheel_torque``). A
   command with NaN/inf is dropped with a throttled warning; |v| > ``max_speed`` and
   |omega| > ``max_yaw_rate`` are clipped with a throttled warning (diff_drive_controller's
-  ``linear.x.max_velocity`` / ``angular.z.max_velocity``; 1.0 m/s is the husky's top speed);
+  ``linear.x.max_velocity`` / ``angular.z.max_velocity``; 1.0 m/s is the husky's top
+  speed); beyond ten times a limit (``driver.IMPLAUSIBLE``) the command is refused and the
+  last valid one stays;
   after ``command_timeout`` (0.5 s of sim time) without a valid one the wheels stop.
 - ``/odom`` (nav_msgs/Odometry, ``odom`` -> ``base_link``, at ``odom_rate``): wheel-encoder
   odometry with (9.19), integrated exactly per arc from the mean encoder angle of each side
@@ -35,6 +37,8 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
+from robolab_ros.errors import InputError
+from robolab_ros.ros.driver import check_plausible
 from robolab_ros.ros.params import ParameterError
 from robolab_ros.ros.runtime import run_node
 from robolab_ros.ros.topics import (DIFF_DRIVE_CMD_VEL, GROUND_TRUTH_ODOM, ODOM,
@@ -96,8 +100,16 @@ class DiffDrivePlant(WheeledPlant):
             self.get_logger().warn(f'dropped cmd_vel: non-finite linear.x = {v}, angular.z = '
                                    f'{w}', throttle_duration_sec=1.0)
             return
-        for name, value, limit, unit in (('linear.x', v, self.p.max_speed, 'm/s'),
-                                         ('angular.z', w, self.p.max_yaw_rate, 'rad/s')):
+        limits = (('linear.x', v, self.p.max_speed, 'm/s'),
+                  ('angular.z', w, self.p.max_yaw_rate, 'rad/s'))
+        try:
+            for name, value, limit, unit in limits:
+                check_plausible(name, value, limit, unit)
+        except InputError as exc:   # not valid: the last valid command stays
+            self.diag.add('refused cmd_vel (implausible)')
+            self.get_logger().warn(f'refused cmd_vel: {exc}', throttle_duration_sec=1.0)
+            return
+        for name, value, limit, unit in limits:
             if abs(value) > limit:
                 self.diag.add(f'clipped cmd_vel ({name})')
                 self.get_logger().warn(f'cmd_vel {name} = {value:.3f} {unit} clipped to '

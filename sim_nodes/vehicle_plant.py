@@ -10,7 +10,9 @@ Mirrors ros2_controllers' bicycle_steering_controller on a front-steered, rear-d
   Ackermann angles of delta (9.26)-(9.27) (:func:`ackermann_wheel_angles`), the rear wheels
   velocity-controlled to u / r, the front wheels roll freely (driving all four makes the
   racecar scrub, DESIGN.md). A reference with NaN/inf is dropped with a throttled warning;
-  |delta| > ``max_steer`` and |u| > ``max_speed`` are clipped with a throttled warning.
+  |delta| > ``max_steer`` and |u| > ``max_speed`` are clipped with a throttled warning; beyond
+  ten times a limit (``driver.IMPLAUSIBLE``) the reference is refused and the last valid one
+  stays.
 - no valid reference for ``reference_timeout`` (1.0 s of sim time), or none yet: the rear
   wheels brake to a stop (velocity 0 with ``brake_force``), the steering holds.
 - publishes ``/clock`` at ``clock_rate`` (from the step count), and at ``odom_rate``:
@@ -59,6 +61,7 @@ from robolab_ros.ros.topics import (BICYCLE_REFERENCE, CLOCK, LANE_VISIBLE, LEAD
                                     ODOM, PLAN, VEHICLE_JOINT_STATES)
 from robolab_ros.robots import pybullet_data_path, resolve_urdf
 from robolab_ros.ros.driver import bicycle_command
+from robolab_ros.ros.log_throttle import KindThrottle
 from robolab_ros.vehicle.bicycle import ackermann_wheel_angles
 from robolab_ros.vehicle.path import PathTracker
 from robolab_ros.vehicle.planning import path_from_poses, point_in_body
@@ -268,6 +271,7 @@ class VehiclePlant(WheeledPlant):
 
         self.plan = None
         self.tracker = None
+        self.plan_rejections = KindThrottle()
         self.odom_pub = self.create_publisher(Odometry, ODOM, 10)
         self.js_pub = self.create_publisher(JointState, VEHICLE_JOINT_STATES, 10)
         self.lane_pub = self.create_publisher(Bool, LANE_VISIBLE, 10)
@@ -290,8 +294,13 @@ class VehiclePlant(WheeledPlant):
                                    f'{omega}', throttle_duration_sec=1.0)
             return
         # the envelope of the car driver base class: speed and steering angle clipped
-        u, delta, notes = bicycle_command(u, omega, self.delta, self.wheelbase,
-                                          self.p.max_speed, self.p.max_steer, V_MIN)
+        try:
+            u, delta, notes = bicycle_command(u, omega, self.delta, self.wheelbase,
+                                              self.p.max_speed, self.p.max_steer, V_MIN)
+        except InputError as exc:   # not valid: the last valid reference stays
+            self.diag.add('refused references (implausible)')
+            self.get_logger().warn(f'refused reference: {exc}', throttle_duration_sec=1.0)
+            return
         if 'speed' in notes:
             self.diag.add('clipped references (speed)')
             self.get_logger().warn(notes['speed'], throttle_duration_sec=1.0)
@@ -306,8 +315,10 @@ class VehiclePlant(WheeledPlant):
         try:
             x, y, h = conversions.path_arrays(msg)
             self.plan = path_from_poses(x, y, h)
-        except InputError as exc:
-            self.get_logger().warn(f'ignored /plan for the lead vehicle: {exc}')
+        except InputError as exc:   # one line a second per kind of mistake
+            self.diag.add('ignored plans')
+            self.plan_rejections(self.get_logger().warn,
+                                 f'ignored /plan for the lead vehicle: {exc}')
             return
         self.tracker = PathTracker(self.plan, search_ahead=2.0)
         self.tracker.reset(None)

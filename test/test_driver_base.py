@@ -141,6 +141,25 @@ def test_bicycle_reference_to_speed_and_steering_clipped_with_a_note():
     assert bicycle_command(1.0, -20.0, 0.0, L, 5.0, 0.6)[1] == -0.6
 
 
+def test_an_implausible_reference_is_refused_naming_the_field():
+    """Ten times a limit is a corrupt or mis-scaled message, not an eager controller: refused
+    (the caller keeps the last valid reference), where 2x is clipped as before."""
+    from robolab_ros.errors import InputError
+    from robolab_ros.ros.driver import bicycle_command
+    L = 0.325
+    assert bicycle_command(10.0, 0.0, 0.0, L, 5.0, 0.6)[0] == 5.0     # clipped
+    for u in (1e300, -1e300, 50.01, 5000.0):                          # mm/s sent as m/s
+        with pytest.raises(InputError, match=r'linear\.x = .* beyond 10 x the limit'):
+            bicycle_command(u, 0.0, 0.0, L, 5.0, 0.6)
+    # a yaw rate asking tan(delta) ten times tan(max_steer) at 1 m/s: omega > 10 tan(0.6) / L
+    limit = np.tan(0.6) / L
+    assert bicycle_command(1.0, 9.9 * limit, 0.0, L, 5.0, 0.6)[1] == 0.6
+    with pytest.raises(InputError, match=r'angular\.z = .* rad/s at linear\.x = 1\.000 m/s'):
+        bicycle_command(1.0, 10.1 * limit, 0.0, L, 5.0, 0.6)
+    # standing still, the yaw rate says nothing and is not judged
+    assert bicycle_command(0.0, 1e300, 0.1, L, 5.0, 0.6)[:2] == (0.0, 0.1)
+
+
 def car(**kw):
     from sim_nodes.mock_plant import MockCar
     args = dict(pose=(0.0, 0.0, 0.0), wheelbase=0.325, track=0.2, rear_track=0.2,

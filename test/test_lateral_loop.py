@@ -12,7 +12,9 @@ from robolab_ros.vehicle.lateral import (AutoSwitchController, LateralLQR, Later
                                          LateralMPC, LateralMPCParams, PathController,
                                          PathControllerParams, PreviewController,
                                          PreviewParams, Stanley, StanleyParams, SwitchParams)
-from robolab_ros.vehicle.lateral_loop import DIAGNOSTICS_LAYOUT, MODE_CODES, LateralLoop
+from robolab_ros.errors import InputError
+from robolab_ros.vehicle.lateral_loop import (DIAGNOSTICS_LAYOUT, MODE_CODES, LateralLoop,
+                                              OdometryGate)
 from robolab_ros.vehicle.planning import path_from_poses
 
 K_Y, X_LA, K, K_SOFT, K_YM, PREVIEW_X_LA = 1.0, 0.5, 2.5, 1.0, 0.5, 1.0
@@ -140,3 +142,58 @@ def test_mpc_law_steers_within_its_rate_limit_from_the_loop():
     lp.set_odometry(1.0, 2.0, 0.3, 0.0, 2.0)        # 0.3 m left of the path: steer right
     tick = lp.update(1.0, 0.02)
     assert tick.mode == 'mpc' and tick.delta == pytest.approx(-1.0 * 0.02, abs=1e-6)
+
+
+# -- REP-105 continuity: what the loop acts on ---------------------------------------------
+
+def test_odometry_gate_refuses_back_stamps_jumps_and_speeds_naming_the_field():
+    g = OdometryGate(max_jump=0.5, max_speed=50.0)
+    g.check(1.0, 0.0, 0.0, 2.0)
+    g.check(1.01, 0.02, 0.0, 2.0)                       # 2 m/s for 10 ms
+    with pytest.raises(InputError, match=r'header\.stamp 0\.000000 s is 1\.010000 s before'):
+        g.check(0.0, 0.02, 0.0, 2.0)                    # the fuzz's zero stamp
+    with pytest.raises(InputError, match=r'pose\.position \(1e\+300, 0\) m'):
+        g.check(1.02, 1e300, 0.0, 2.0)
+    # the bound grows with the time between the states: 0.5 m + 50 m/s x 0.1 s = 5.5 m
+    with pytest.raises(InputError, match='at most 5.5 m'):
+        g.check(1.11, 6.0, 0.0, 2.0)
+    g.check(1.11, 5.0, 0.0, 2.0)
+    with pytest.raises(InputError, match=r'twist\.linear\.x = 1e\+300 m/s'):
+        g.check(1.12, 5.0, 0.0, 1e300)
+    assert g.last == (1.11, 5.0, 0.0)                   # the refusals left the last state
+
+
+def test_odometry_gate_re_anchors_on_a_run_but_not_on_strays():
+    # the last state taken was stamped in the future: the plant's own states look old until
+    # RUN of them have come, continuous with each other; then the gate takes them
+    g = OdometryGate()
+    g.check(100.0, 0.0, 0.0, 0.0)
+    for i in range(OdometryGate.RUN - 1):
+        with pytest.raises(InputError):
+            g.check(1.0 + 0.01 * i, 0.0, 0.0, 0.0)
+    g.check(1.0 + 0.01 * (OdometryGate.RUN - 1), 0.0, 0.0, 0.0)
+    assert g.last[0] == pytest.approx(1.09)
+    # bad states interleaved with good ones (a flood) never form a run: each good one resets
+    for i in range(5 * OdometryGate.RUN):
+        t = 2.0 + 0.01 * i
+        g.check(t, 0.0, 0.0, 0.0)
+        with pytest.raises(InputError):
+            g.check(t, 1e300 * (1 if i % 2 else -1), 0.0, 0.0)
+    # and a relocalised driver (a 20 m jump that stays) is followed after RUN states
+    t = g.last[0]
+    taken = 0
+    for i in range(1, 2 * OdometryGate.RUN):
+        try:
+            g.check(t + 0.01 * i, 20.0, 0.0, 0.0)
+            taken += 1
+        except InputError:
+            pass
+    assert g.last[1] == 20.0 and taken == OdometryGate.RUN
+
+
+def test_the_loop_keeps_its_last_odometry_when_the_gate_refuses():
+    lp = loop('path')
+    lp.set_odometry(1.0, 2.0, 0.1, 0.0, 2.0)
+    with pytest.raises(InputError):
+        lp.set_odometry(0.5, 2.0, 0.1, 0.0, 2.0)
+    assert lp.odom[0] == 1.0

@@ -40,7 +40,12 @@ Without fresh ``/odom`` (``odom_timeout``) it commands a stop.
 
 A ``/plan`` in another frame than ``/odom``'s, with a non-finite point or an orientation that
 is not a unit quaternion (its heading would be meaningless) is rejected with one line
-(repeated: one a second) and the last plan stays.
+(repeated: one a second) and the last plan stays. So is an ``/odom`` with a non-finite value,
+another ``header.frame_id`` than the first one's, a ``child_frame_id`` other than
+base_link, a non-unit orientation, or one the loop's REP-105 continuity gate refuses
+(stamped before the last one taken, a position jump, a speed beyond 50 m/s; a run of them
+re-anchors it: :class:`~robolab_ros.vehicle.lateral_loop.OdometryGate`): the last odometry
+stays.
 
 Diagnostics, every tick: ``/vehicle_lateral_controller/diagnostics`` (std_msgs/
 Float64MultiArray, the layout of :data:`DIAGNOSTICS_LAYOUT`, also in ``layout.dim[0].label``)
@@ -267,10 +272,21 @@ class VehicleLateralController(Node):
             self.get_logger().warn(f'dropped /odom: non-finite pose/twist {values}',
                                    throttle_duration_sec=1.0)
             return
-        self.odom_frame = msg.header.frame_id or self.odom_frame
-        self.loop.set_odometry(conversions.seconds(msg.header.stamp), pose.position.x,
-                               pose.position.y, conversions.yaw(q), tw.linear.x, tw.linear.y,
-                               tw.angular.z)
+        try:
+            frame, child = msg.header.frame_id, msg.child_frame_id
+            if self.loop.odom is not None and frame not in ('', self.odom_frame):
+                raise InputError(f'header.frame_id {frame!r}; expected {self.odom_frame!r}')
+            if child not in ('', 'base_link'):
+                raise InputError(f"child_frame_id {child!r}; expected 'base_link'")
+            conversions.unit_quaternion((q.w, q.x, q.y, q.z), 'pose.orientation')
+            self.loop.set_odometry(conversions.seconds(msg.header.stamp), pose.position.x,
+                                   pose.position.y, conversions.yaw(q), tw.linear.x,
+                                   tw.linear.y, tw.angular.z)
+        except InputError as exc:   # the last odometry taken stays; one line a second a kind
+            self.diag.add('dropped /odom')
+            self.rejections(self.get_logger().warn, f'dropped /odom: {exc}')
+            return
+        self.odom_frame = frame or self.odom_frame
 
     def _on_plan(self, msg):
         try:

@@ -34,6 +34,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from robolab_ros.errors import InputError
 from robolab_ros.ros.cdr import JointStateWriter, read_float64_array
 from robolab_ros.ros.diagnostics import OK, WARN, NodeDiagnostics
 from robolab_ros.ros.params import (Param, ParameterError, declare_all, one_of,
@@ -568,6 +569,18 @@ VEHICLE_PARAMETERS = {
                              "convention); 0 = normal scheduling", priority),
 }
 V_MIN = 1e-3   # m/s: below this the yaw rate carries no steering information
+# A reference beyond ten times a limit is refused, not clipped: it is no eager controller but
+# a corrupt or mis-scaled message (mm/s sent as m/s, degrees as radians), and clipping it would
+# still drive at the limit until the reference timeout (the long fuzz: 2-6 m).
+IMPLAUSIBLE = 10.0
+
+
+def check_plausible(field, value, limit, unit):
+    """Raise :class:`InputError` naming ``field`` when ``|value|`` exceeds :data:`IMPLAUSIBLE`
+    times ``limit`` (a finite ``value``)."""
+    if abs(value) > IMPLAUSIBLE * limit:
+        raise InputError(f'{field} = {value:.6g} {unit} is beyond {IMPLAUSIBLE:g} x the limit '
+                         f'({limit:g} {unit}): refused, not clipped')
 
 
 def bicycle_command(u, omega, last_steer, wheelbase, max_speed, max_steer, v_min=V_MIN):
@@ -576,8 +589,14 @@ def bicycle_command(u, omega, last_steer, wheelbase, max_speed, max_steer, v_min
 
     delta = atan(omega L / u) (INTERFACES.md "Vehicle"); below ``v_min`` the yaw rate says
     nothing about the steering and ``last_steer`` stays. |u| > ``max_speed`` and |delta| >
-    ``max_steer`` are clipped; ``notes`` has a line for each clip ('speed', 'steer').
+    ``max_steer`` are clipped; ``notes`` has a line for each clip ('speed', 'steer'). Raises
+    :class:`InputError` for an implausible reference (:data:`IMPLAUSIBLE`): |u| beyond ten
+    times ``max_speed``, or a yaw rate asking tan(delta) beyond ten times tan(``max_steer``).
     """
+    check_plausible('linear.x', u, max_speed, 'm/s')
+    if abs(u) >= v_min and max_steer < math.pi / 2:
+        check_plausible('angular.z', omega, abs(u) * math.tan(max_steer) / wheelbase,
+                        f'rad/s at linear.x = {u:.3f} m/s')
     notes = {}
     if abs(u) > max_speed:
         notes['speed'] = f'reference linear.x = {u:.3f} m/s clipped to +-{max_speed} m/s'
@@ -679,14 +698,20 @@ class VehicleDriver(Node):
     def on_reference(self, msg):
         u, omega = msg.twist.linear.x, msg.twist.angular.z
         braked = self.guard.holding
+        if math.isfinite(u) and math.isfinite(omega):
+            try:
+                speed, steer, notes = bicycle_command(u, omega, self.steer, self.wheelbase,
+                                                      self.p.max_speed, self.p.max_steer)
+            except InputError as exc:   # not valid: the last valid reference stays
+                self.diag.add('refused references (implausible)')
+                self.get_logger().warn(f'refused reference: {exc}', throttle_duration_sec=1.0)
+                return
         if self.guard.check([u, omega], self.now()) is None:
             self.diag.add('dropped references (non-finite)')
             self.get_logger().warn(f'dropped reference: non-finite linear.x = {u}, angular.z = '
                                    f'{omega}', throttle_duration_sec=1.0)
             return
         self.rate_references.count()
-        speed, steer, notes = bicycle_command(u, omega, self.steer, self.wheelbase,
-                                              self.p.max_speed, self.p.max_steer)
         if 'speed' in notes:
             self.diag.add('clipped references (speed)')
             self.get_logger().warn(notes['speed'], throttle_duration_sec=1.0)

@@ -28,12 +28,19 @@ y_e_dot and psi_e_dot by the path-frame kinematics (10.9)-(10.10)
 Speed: ``speed`` until the end of the plan is within braking distance, then
 sqrt(2 decel d), and 0 once the end is reached (the vehicle stops there and stays). Odometry
 older than ``odom_timeout`` commands a stop.
+
+Odometry is continuous (REP-105: the odom frame has no discrete jumps), so
+:class:`OdometryGate` refuses a state stamped before the last one taken, one whose position
+jumped more than ``max_jump`` from it, or whose speed is beyond ``max_speed``, unless such
+states keep coming (a clock reset, a relocalised driver): then it re-anchors on them. The
+node parses (finite values, the frame, a unit quaternion), the gate judges continuity.
 """
 
 import math
 from dataclasses import dataclass
 from typing import Optional
 
+from robolab_ros.errors import InputError
 from robolab_ros.vehicle.lateral import error_rates, preview_offset_from_target
 from robolab_ros.vehicle.path import PathTracker
 from robolab_ros.vehicle.planning import approach_speed, point_in_body
@@ -65,6 +72,56 @@ class LateralTick:
     odom_age: Optional[float] = None   # set when the odometry is stale (a stop)
 
 
+class OdometryGate:
+    """REP-105 continuity for the odometry a controller acts on, without ROS.
+
+    :meth:`check` ``(t, x, y, u)`` returns quietly for a state to take and raises
+    :class:`InputError` naming the field for one to refuse: stamped before the last state
+    taken, its position farther from it than ``max_jump`` m plus ``max_speed`` m/s times the
+    time between them, or ``|u|`` above ``max_speed`` m/s. A refused state that is
+    continuous with the refused states before it (by the same rule) extends their run; once
+    :attr:`RUN` of them have come with no state taken in between, the gate re-anchors on
+    them: the clock was reset, the driver relocalised, or the last state taken was itself
+    the bad one (a future stamp). A stray bad state among good ones never gets that far.
+    """
+
+    RUN = 10
+
+    def __init__(self, max_jump=0.5, max_speed=50.0):
+        self.max_jump, self.max_speed = max_jump, max_speed
+        self.last = None          # (t, x, y) of the last state taken
+        self._run = []            # consecutive refused states, continuous with each other
+
+    def check(self, t, x, y, u):
+        if abs(u) > self.max_speed:
+            raise InputError(f'twist.linear.x = {u:.6g} m/s is beyond {self.max_speed:g} m/s')
+        if self.last is None:
+            self.last = (t, x, y)
+            return
+        reason = self._discontinuity(self.last, t, x, y)
+        if reason is None:
+            self.last, self._run = (t, x, y), []
+            return
+        run = self._run
+        if run and self._discontinuity(run[-1], t, x, y) is not None:
+            run.clear()
+        run.append((t, x, y))
+        if len(run) >= self.RUN:
+            self.last, self._run = (t, x, y), []
+            return
+        raise InputError(reason)
+
+    def _discontinuity(self, last, t, x, y):
+        t0, x0, y0 = last
+        if t < t0:
+            return f'header.stamp {t:.6f} s is {t0 - t:.6f} s before the last /odom taken'
+        jump, bound = math.hypot(x - x0, y - y0), self.max_jump + self.max_speed * (t - t0)
+        if jump > bound:
+            return (f'pose.position ({x:.6g}, {y:.6g}) m is {jump:.6g} m from the last /odom '
+                    f'taken {t - t0:.3f} s before (at most {bound:.3g} m)')
+        return None
+
+
 class LateralLoop:
     """State and policy of the lateral controller (the module docstring).
 
@@ -92,6 +149,7 @@ class LateralLoop:
         self.search_ahead, self.end_tolerance = search_ahead, end_tolerance
         self.path = self.tracker = self.front_tracker = None
         self.odom = None            # (t, x, y, psi, u, v, r)
+        self.gate = OdometryGate()
         self.lead = None            # (t, x, y) in base_link
         self.lane_false_at = None   # time of the last "lane not visible"
         self.finished = False
@@ -111,7 +169,9 @@ class LateralLoop:
 
     def set_odometry(self, t, x, y, psi, u, v=0.0, r=0.0):
         """Rear-axle pose (m, m, rad), forward and lateral speed (m/s) and yaw rate (rad/s),
-        stamped t s."""
+        stamped t s. Raises :class:`InputError` for a state :attr:`gate` refuses (the last
+        one taken stays)."""
+        self.gate.check(t, x, y, u)
         self.odom = (t, x, y, psi, u, v, r)
 
     def set_lead(self, t, x, y):
