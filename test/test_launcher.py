@@ -100,6 +100,17 @@ def test_load_config_errors(tmp_path):
     flat.write_text('node: 3\n')
     with pytest.raises(LaunchError, match='ros__parameters'):
         load_config(str(flat))
+    # a section whose values miss the ros__parameters level set nothing before: now it is
+    # refused naming the node and what it holds, as rcl's parser refuses it
+    missing = tmp_path / 'missing_level.yaml'
+    missing.write_text('joint_controller:\n  kp: [3.0]\n')
+    with pytest.raises(LaunchError, match=r"node 'joint_controller' must hold a "
+                       r"ros__parameters mapping and nothing else; got \['kp'\]"):
+        load_config(str(missing))
+    beside = tmp_path / 'beside.yaml'
+    beside.write_text('joint_controller:\n  ros__parameters: {}\n  kp: [3.0]\n')
+    with pytest.raises(LaunchError, match=r"got \['kp', 'ros__parameters'\]"):
+        load_config(str(beside))
 
 
 def test_plant_none_leaves_plant_out():

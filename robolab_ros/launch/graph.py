@@ -118,9 +118,13 @@ def load_config(path):
     for node, body in data.items():
         if node == LAUNCHER_SECTION:
             continue
-        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters', {}), dict):
+        # as rcl's parser: every value of a node sits under ros__parameters (a section
+        # without it would otherwise set nothing and say nothing)
+        if not isinstance(body, dict) or set(body) - {'ros__parameters'} or \
+                not isinstance(body.get('ros__parameters', {}), dict):
+            keys = sorted(body) if isinstance(body, dict) else type(body).__name__
             raise LaunchError(f'config file {path!r}: node {node!r} must hold a '
-                              f'ros__parameters mapping')
+                              f'ros__parameters mapping and nothing else; got {keys}')
         out[node] = dict(body.get('ros__parameters') or {})
     return out
 
