@@ -42,17 +42,21 @@ Additions a running robot needs, each documented where it acts:
   (posture, joint-limit avoidance, manipulability). The torque laws always damp the null
   space (D_N), since the Cartesian damping D cannot see null-space motion.
 
-Pure numpy / pinocchio: the ``endpoint_controller`` node converts messages and calls
+numpy, pinocchio and numba: the ``endpoint_controller`` node converts messages and calls
 :meth:`EndpointController.update` once per joint state.
 
-The tick is built for a 500 Hz loop (well under 100 us, ``bench/bench_endpoint.py``): one
-pinocchio pass gives T, J (and Jdot qd) (:meth:`RobotModel.endpoint_state`), one SVD of J
+The tick is built for a 500 Hz loop (``bench/bench_endpoint.py``: about 50-75 us for every
+law, null-space task and dynamics, the node's trajectory sample and F/T conversion
+included). :meth:`EndpointController.update` makes the pinocchio calls (one pass for T, J
+and Jdot qd, :meth:`RobotModel.endpoint_state`; M(q); G(q) or C(q, qd) qd + G(q); the
+kinematic Hessian for the manipulability task) and hands their arrays to one compiled kernel
+of :mod:`robolab_ros.control.endpoint_kernels`, which does the law's arithmetic: one SVD of J
 serves the DLS inverse, the kinematic projector, the null space of the dynamic one and the
-manipulability gradient (from pinocchio's kinematic Hessian,
-:meth:`RobotModel.manipulability_gradient`), gains and limits
-are checked once in :class:`EndpointControlParams` and references once when they are built,
-and the per-tick inputs get a cheap screen (shape and a finite sum) with the full check and
-its message only when the screen trips.
+manipulability gradient. Gains and limits are checked once in
+:class:`EndpointControlParams` and references once when they are built; the per-tick inputs
+get a cheap screen (shapes here, finiteness in the kernel) with the full check and its
+message only when the screen trips. The public functions below (:func:`dls_with_null_space`,
+:func:`dynamic_null_space_torque`, ...) are the same equations in numpy, one call each.
 """
 
 import math
@@ -79,6 +83,28 @@ DIRECT_FORCE = 'direct_force'            # §3.6 endpoint force, torque-controll
 FORCE_ADMITTANCE = 'force_admittance'    # §3.7 endpoint force, position-controlled
 LAW_SECTIONS = {RESOLVED_RATE: '§3.4', IMPEDANCE: '§3.5', DIRECT_FORCE: '§3.6',
                 FORCE_ADMITTANCE: '§3.7'}
+
+
+_ZERO6 = np.zeros(6)              # a wrench not given; read-only, shared by every tick
+_ZERO6.flags.writeable = False
+_EMPTY = np.zeros(0)               # 'none' for a kernel's optional array
+_EMPTY.flags.writeable = False
+_KERNELS = None
+_LIMITED = None
+
+
+def _kernels():
+    """The compiled kernels (:mod:`robolab_ros.control.endpoint_kernels`), imported on the
+    first controller's construction: numba compiles them then, or loads them from its cache,
+    and runs each once, so no tick waits for it (and importing this module needs no numba)."""
+    global _KERNELS, _LIMITED
+    if _KERNELS is None:
+        from robolab_ros.control import endpoint_kernels as k
+        # EndpointCommand.limited of each combination of the kernels' ``limited`` bits
+        _LIMITED = tuple(tuple(name for bit, name in enumerate(k.LIMITED) if mask >> bit & 1)
+                         for mask in range(1 << len(k.LIMITED)))
+        _KERNELS = k
+    return _KERNELS
 
 
 # ------------------------------------------------------------------------------------------
@@ -529,13 +555,16 @@ class EndpointController:
                                  f'(joints {list(model.joint_names)})')
         self.model = model
         self.n = n
-        self._configure(params)
+        self._shape = (n,)
+        self._zeros = np.zeros(n)
         lo, hi = model.lower, model.upper
         span = hi - lo
         # -dH/dq of joint_limit_cost, scaled so that the joint of the smallest range moves
         # at unit gain: g_i = (qbar_i - q_i) (span_min / span_i)^2
         self._mid = 0.5 * (lo + hi)
         self._limit_weight = (span.min() / span) ** 2
+        self._kernels = _kernels()       # compiled or loaded from the cache, once a process
+        self._configure(params)
         self.reset()
 
     def set_params(self, params):
@@ -572,12 +601,26 @@ class EndpointController:
         self._force_idx = [i for i in range(6) if params.force_axes[i]]
         self._force_gain = params.force_gain.tolist()
         self._force_damping = params.force_damping.tolist()
-        self._band = 0.8 * params.max_joint_velocity
-        self._neg_band = -self._band
-        self._band_l = self._band.tolist()
-        self._vmax = params.max_joint_velocity.tolist()
-        self._amax = params.max_joint_acceleration.tolist()
-        self._lower, self._upper = model.lower.tolist(), model.upper.tolist()
+        # the kernels' configuration arrays (endpoint_kernels' docstring)
+        k = self._kernels
+        self._six = np.array([params.kp, params.stiffness, params.damping, params.force_gain,
+                              params.force_damping, params.force_axes.astype(float)])
+        self._joint = np.array([params.posture, self._mid, self._limit_weight,
+                                params.max_joint_velocity, params.max_joint_acceleration,
+                                0.8 * params.max_joint_velocity, model.lower, model.upper])
+        self._scal = np.array([params.null_space_gain, params.null_space_stiffness,
+                               params.null_space_damping, params.max_linear_speed,
+                               params.max_angular_speed, params.max_force, params.max_torque,
+                               params.max_command_lead, params.max_tick,
+                               params.speed_limit_damping, params.dls.epsilon,
+                               params.dls.lambda_max], dtype=float)
+        self._task = NULL_SPACE_TASKS.index(params.null_space_task)
+        self._dyn = DYNAMICS.index(params.dynamics) if law in (IMPEDANCE, DIRECT_FORCE) \
+            else k.DYN_NONE
+        self._position = params.interface == 'position'
+        self._manip = params.null_space_task == 'manipulability'
+        if self._manip and model._hessian_layout is None:     # probed now, not on a tick
+            model._hessian_layout = model._probe_hessian_layout()
 
     def reset(self):
         """Forget the integrated position command (re-initialised from the next q)."""
@@ -632,156 +675,89 @@ class EndpointController:
         kinematics : tuple (T, J, (U, s, Vt)), optional
             The endpoint pose, Jacobian and its thin SVD at ``q``, when the caller has them
             already (the loop's joint-torque wrench estimate (4.9) needs the same), so the
-            tick does not compute them twice. Not used with ``dynamics='full'`` in the torque
-            laws (they need Jdot qd from their own kinematics pass).
+            tick does not compute them twice (the SVD may be None; the kernel makes its own,
+            the full one). Not used with ``dynamics='full'`` in the torque laws (they need
+            Jdot qd from their own kinematics pass).
 
         Returns
         -------
         EndpointCommand
         """
         n = self.n
-        q = _vec('q', q, n)
-        qd = _vec('qd', qd, n)
-        dt = float(dt)
+        law = self._law
+        if law is None:                               # joint mode: measure only
+            q, qd, dt = self._checked_state(q, qd, dt)
+            T, J = kinematics[:2] if kinematics is not None else \
+                self.model._endpoint_state(q, None)
+            return EndpointCommand(None, T, np.dot(J, qd), _pose_error_vector(reference.T, T))
+        # the shapes here; the finiteness of q, qd and the wrenches in the kernel (its status)
+        q, qd, dt = np.asarray(q, dtype=float), np.asarray(qd, dtype=float), float(dt)
+        if q.shape != self._shape or qd.shape != self._shape or not (0.0 < dt < math.inf):
+            q, qd, dt = self._checked_state(q, qd, dt)
+        F_r = _ZERO6 if wrench_ref is None else np.asarray(wrench_ref, dtype=float)
+        F_m = _ZERO6 if wrench_meas is None else np.asarray(wrench_meas, dtype=float)
+        if F_r.shape != (6,) or F_m.shape != (6,):
+            _wrenches(wrench_ref, wrench_meas)                   # raises, naming the wrench
+        m = self.model
+        if self._full:
+            T, J, jdq = m._endpoint_state(q, qd)
+        elif kinematics is not None:
+            T, J, jdq = kinematics[0], kinematics[1], _ZERO6
+        else:
+            (T, J), jdq = m._endpoint_state(q, None), _ZERO6
+        hess = m._kinematic_hessian_flat(q) if self._manip else _EMPTY
+        k = self._kernels
+        if law == RESOLVED_RATE or law == FORCE_ADMITTANCE:
+            out = k.velocity_tick(J, T, reference.T, q, qd, reference.twist, F_r, F_m, hess,
+                                  self._six, self._joint, self._scal, self._task, self._force,
+                                  self._position,
+                                  _EMPTY if self.qdot_command is None else self.qdot_command,
+                                  _EMPTY if self.q_command is None else self.q_command, dt)
+            o_qc, o_copy, o_end = 12 + n, 12 + 2 * n, 12 + 3 * n
+        else:
+            M = m._mass_matrix(q)
+            dyn = self._dyn                     # tau_dyn (6.6): C qd + G, G or nothing
+            tau_dyn = pin.nonLinearEffects(m.model, m.data, q, qd) if dyn == k.DYN_FULL \
+                else (pin.computeGeneralizedGravity(m.model, m.data, q)
+                      if dyn == k.DYN_GRAVITY else self._zeros)
+            out = k.torque_tick(J, T, reference.T, q, qd, reference.twist, reference.accel,
+                                jdq, F_r, F_m, M, tau_dyn, hess, self._six, self._joint,
+                                self._scal, self._task, self._force, dyn)
+            o_end = 12 + n
+        lam, smin, limited, status = out[o_end:].tolist()
+        if status:
+            self._raise(status, q, qd, wrench_ref, wrench_meas, smin)
+        if o_end == 12 + n:                                      # a torque law
+            return EndpointCommand(out[12:o_end], T, out[:6], out[6:12], lam, smin,
+                                   _LIMITED[int(limited)])
+        qdot = self.qdot_command = out[12:o_qc]
+        if not self._position:
+            return EndpointCommand(qdot, T, out[:6], out[6:12], lam, smin,
+                                   _LIMITED[int(limited)])
+        self.q_command = out[o_qc:o_copy]
+        return EndpointCommand(out[o_copy:o_end], T, out[:6], out[6:12], lam, smin,
+                               _LIMITED[int(limited)])
+
+    def _checked_state(self, q, qd, dt):
+        """q, qd, dt checked, with the message of the first that is wrong."""
+        q, qd, dt = _vec('q', q, self.n), _vec('qd', qd, self.n), float(dt)
         if not (0.0 < dt < math.inf):
             raise InputError(f'dt must be a finite number > 0 s; got {dt}')
-        svd = None
-        if self._full:                      # q, qd checked: the model's unchecked forms
-            T, J, jdq = self.model._endpoint_state(q, qd)
-        elif kinematics is not None:
-            (T, J, svd), jdq = kinematics, None
-        else:
-            (T, J), jdq = self.model._endpoint_state(q, None), None
-        twist = np.dot(J, qd)
-        e = _pose_error_vector(reference.T, T)
-        law = self._law
-        if law is None:
-            return EndpointCommand(None, T, twist, e)
-        F_r, F_m = _wrenches(wrench_ref, wrench_meas)
-        tick = _Tick(q, qd, dt, reference, T, J, jdq, twist, e, F_r, F_m, svd)
-        if law == RESOLVED_RATE or law == FORCE_ADMITTANCE:
-            return self._velocity_law(tick)
-        return self._torque_law(tick)
+        return q, qd, dt
 
-    def _on_force_axes(self, x, F_r, F_m, twist):
-        """Overwrite the force axes S of ``x`` (in place, 6 floats): K_F (F_r - F_m) (3.16)
-        without ``twist``, F_r + K_F (F_r - F_m) - D_F xd (3.13) with it; a None wrench is
-        zero."""
-        fr = [0.0] * 6 if F_r is None else F_r.tolist()
-        fm = [0.0] * 6 if F_m is None else F_m.tolist()
-        kf = self._force_gain
-        if twist is None:
-            for i in self._force_idx:
-                x[i] = kf[i] * (fr[i] - fm[i])
-        else:
-            tw, df = twist.tolist(), self._force_damping
-            for i in self._force_idx:
-                x[i] = fr[i] + kf[i] * (fr[i] - fm[i]) - df[i] * tw[i]
-
-    def _velocity_law(self, tick):
-        """RESOLVED_RATE (§3.4) and FORCE_ADMITTANCE (§3.7): xd (3.8) or (3.16) on the force
-        axes, qd = J^+_DLS xd (3.9), (3.17) as (4.15) with the null space (5.1), limited,
-        and integrated for the position interface."""
-        p = self.params
-        q, dt, J, T, twist, e = tick.q, tick.dt, tick.J, tick.T, tick.twist, tick.e
-        limited = []
-        xdot = tick.ref.twist + p.kp * e                      # (3.8), tracking form
-        if self._law == FORCE_ADMITTANCE:                     # (3.16) corrected
-            self._on_force_axes(xdot, tick.F_r, tick.F_m, None)
-        scale = _norm_scales(xdot, p.max_linear_speed, p.max_angular_speed)
-        if scale is not None:
-            xdot = xdot * scale
-            limited.append('task_velocity')
-        svd = thin_svd(J) if tick.svd is None else tick.svd
-        qdot_n = None
-        if p.null_space_task != 'none':
-            qdot_n = p.null_space_gain * self._null_space_direction(q, J, svd)
-        qdot, lam, smin = dls_with_null_space(J, xdot, qdot_n, p.dls, svd)  # (3.9), (4.15)
-        # joint speed and acceleration limits (uniform scaling, as scale_to_joint_limits),
-        # then the position command, on 7 floats: cheaper than a dozen numpy calls
-        ql = qdot.tolist()
-        ratio = max([abs(x) / v for x, v in zip(ql, self._vmax)])
-        if ratio > 1.0:
-            ql = [x / ratio for x in ql]
-            limited.append('joint_velocity')
-        if self.qdot_command is not None:
-            cl = self.qdot_command.tolist()
-            steps = [x - c for x, c in zip(ql, cl)]
-            ratio = max([abs(d) / (a * dt) for d, a in zip(steps, self._amax)])
-            if ratio > 1.0:
-                steps = [d / ratio for d in steps]
-                limited.append('joint_acceleration')
-            ql = [c + d for c, d in zip(cl, steps)]
-        qdot = np.array(ql)
-        self.qdot_command = qdot
-        if p.interface == 'velocity':
-            return EndpointCommand(qdot, T, twist, e, lam, smin, tuple(limited))
-        if self.q_command is None:
-            self.q_command = q.copy()
-        h = min(dt, p.max_tick)
-        lead = p.max_command_lead
-        qc = [c + x * h for c, x in zip(self.q_command.tolist(), ql)]
-        # np.clip to [q - lead, q + lead], then to the joint limits, on floats
-        clipped = [m - lead if c < m - lead else (m + lead if c > m + lead else c)
-                   for c, m in zip(qc, q.tolist())]
-        if clipped != qc:
-            limited.append('command_lead')
-        qc = np.array([lo if c < lo else (hi if c > hi else c)
-                       for c, lo, hi in zip(clipped, self._lower, self._upper)])
-        self.q_command = qc
-        return EndpointCommand(qc.copy(), T, twist, e, lam, smin, tuple(limited))
-
-    def _torque_law(self, tick):
-        """IMPEDANCE (§3.5) and DIRECT_FORCE (§3.6): F of (3.10)/(6.7) or (3.13) on the force
-        axes, limited; tau = J^T F (3.11), (3.14) plus tau_dyn (3.12), (3.15), (6.6), the
-        dynamic null space (6.12) and the joint-speed brake."""
-        p = self.params
-        q, qd, ref, J, T, twist, e = tick.q, tick.qd, tick.ref, tick.J, tick.T, tick.twist, tick.e
-        limited = []
-        F = p.stiffness * e - p.damping * (twist - ref.twist)   # (3.10), (6.7), tracking
-        if self._law == DIRECT_FORCE:                                      # (3.13)
-            self._on_force_axes(F, tick.F_r, tick.F_m, twist)
-        scale = _norm_scales(F, p.max_force, p.max_torque)
-        if scale is not None:
-            F = F * scale
-            limited.append('task_force')
-        U, sv, Vt_full = full_svd(J)     # DLS of the reference acceleration, null space
-        Vt = Vt_full[:sv.shape[0]]
-        s_max, smin = sv[0], float(sv[-1])
-        lam = adaptive_damping(smin, p.dls)
-        # tau_N = M u, u = K_N g(q) - D_N qd, and its dynamic null-space part (6.12):
-        # M N (N^T M N)^-1 N^T M u
-        if p.null_space_task == 'none':
-            u = -p.null_space_damping * qd
-        else:
-            u = p.null_space_stiffness * self._null_space_direction(q, J, (U, sv, Vt)) \
-                - p.null_space_damping * qd
-        m = self.model
-        M = m._mass_matrix(q)
-        tau = np.dot(F, J)                              # J^T F (3.11), (3.14), (4.8)
-        if p.dynamics == 'full':         # tau_c = tau + tau_dyn (3.12), (3.15), (6.6)
-            # qdd_r = J^+_DLS (xdd_r - Jdot qd): dls_acceleration's arithmetic
-            if smin <= 1e-12 * s_max and lam == 0.0:
-                raise InputError(f'J is singular (sigma_min {smin:.3e}) and lambda_max is '
-                                 f'0: no damped solution; give DLSParams a lambda_max > 0')
-            d = 1.0 / sv if lam == 0.0 else sv / (sv * sv + lam)
-            qdd = np.dot(d * np.dot(ref.accel - tick.jdq, U), Vt)
-            tau = tau + pin.rnea(m.model, m.data, q, qd, qdd)
-        elif p.dynamics == 'gravity':
-            tau = tau + pin.computeGeneralizedGravity(m.model, m.data, q)
-        N = _null_basis(sv, Vt_full)
-        if N.shape[0] == 1:                           # the usual case: one redundant DoF
-            n_ = N[0]
-            Mn = np.dot(M, n_)
-            tau = tau + Mn * (np.dot(Mn, u) / np.dot(Mn, n_))
-        elif N.shape[0] > 1:
-            MN = np.dot(M, N.T)
-            tau = tau + np.dot(MN, _solve_spd(np.dot(N, MN), np.dot(u, MN)))
-        if any([x > b or x < -b for x, b in zip(qd.tolist(), self._band_l)]):
-            over = qd - np.minimum(np.maximum(qd, self._neg_band), self._band)
-            tau = tau - np.dot(M, p.speed_limit_damping * over)
-            limited.append('joint_velocity')
-        return EndpointCommand(tau, T, twist, e, lam, smin, tuple(limited))
+    def _raise(self, status, q, qd, wrench_ref, wrench_meas, smin):
+        """The error of a kernel's status (endpoint_kernels.SINGULAR, BAD_STATE,
+        BAD_WRENCH)."""
+        k = self._kernels
+        if status == k.BAD_STATE:
+            _vec_checked('q', q, self.n)
+            _vec_checked('qd', qd, self.n)
+        elif status == k.BAD_WRENCH:
+            _wrenches(wrench_ref, wrench_meas)
+        elif status == k.SINGULAR:
+            raise InputError(f'J is singular (sigma_min {smin:.3e}) and lambda_max is 0: '
+                             f'no damped solution; give DLSParams a lambda_max > 0')
+        raise RuntimeError(f'endpoint kernel status {status}')     # not reached
 
     def dynamics_torque(self, q, qd, J, ref, svd=None):
         """tau_dyn of (6.6) for the configured ``dynamics``, N m."""
@@ -807,25 +783,6 @@ class EndpointController:
         acc = pin.getFrameClassicalAcceleration(m.model, m.data, m.tip_frame_id,
                                                 pin.LOCAL_WORLD_ALIGNED)
         return np.concatenate([acc.linear, acc.angular])
-
-
-@dataclass(slots=True)
-class _Tick:
-    """What one tick of :meth:`EndpointController.update` hands its law: the checked inputs
-    and the measurement (pose T, Jacobian J, Jdot qd or None, twist J qd, pose error e)."""
-
-    q: np.ndarray
-    qd: np.ndarray
-    dt: float
-    ref: object                       # trajectories.endpoint.CartesianReference
-    T: np.ndarray
-    J: np.ndarray
-    jdq: Optional[np.ndarray]
-    twist: np.ndarray
-    e: np.ndarray
-    F_r: Optional[np.ndarray]
-    F_m: Optional[np.ndarray]
-    svd: Optional[tuple] = None       # thin SVD (U, s, Vt) of J, if the caller had it
 
 
 # ------------------------------------------------------------------------------------------

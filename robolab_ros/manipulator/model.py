@@ -43,6 +43,7 @@ from robolab_ros.manipulator.task_priority import (manipulability_gradient_seria
                                                  weighted_pinv_transpose)
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
+_EMPTY = np.zeros(0)
 
 
 def _is_actuated_1dof(joint):
@@ -301,17 +302,32 @@ class RobotModel:
         return self._read_hessian(q, weighted_pinv_transpose(svd), self._hessian_layout)
 
     def _read_hessian(self, q, A, layout):
-        """sum_kj A_kj dJ_kj/dq_i from pinocchio's frame kinematic Hessian at q. pinocchio 4's
-        Python binding hands the column-major (6, nv, nv) tensor over as a C-ordered array
-        of the same shape ('raw': the memory is [i][j][k]); a binding with proper strides
-        gives H[k, j, i] ('logical')."""
-        model, data, n = self.model, self.data, self.nq
+        """sum_kj A_kj dJ_kj/dq_i from pinocchio's frame kinematic Hessian at q (read as
+        ``layout``, see :meth:`_hessian_flat`)."""
+        n = self.nq
+        return np.dot(self._hessian_flat(q, layout).reshape(n, 6 * n), A.T.ravel())
+
+    def _hessian_flat(self, q, layout):
+        """The endpoint's kinematic Hessian at q, flat, dJ_kj/dq_i at (i nq + j) 6 + k.
+
+        pinocchio 4's Python binding hands the column-major (6, nv, nv) tensor over as a
+        C-ordered array of the same shape ('raw': the memory is [i][j][k]); a binding with
+        proper strides gives H[k, j, i] ('logical')."""
+        model, data = self.model, self.data
         pin.computeJointKinematicHessians(model, data, q)        # FK and joint Jacobians too
         H = pin.getFrameKinematicHessian(model, data, self.tip_frame_id,
                                          pin.LOCAL_WORLD_ALIGNED)
         if layout == 'raw':
-            return np.dot(H.reshape(n, 6 * n), A.T.ravel())
-        return np.einsum('kji,kj->i', H, A)
+            return H.reshape(-1)
+        return np.ascontiguousarray(H.transpose(2, 1, 0)).reshape(-1)
+
+    def _kinematic_hessian_flat(self, q):
+        """:meth:`_hessian_flat` at a checked q in the layout probed for this pinocchio, or an
+        empty array where it cannot be read (the closed form then)."""
+        layout = self._hessian_layout
+        if layout is None:
+            layout = self._hessian_layout = self._probe_hessian_layout()
+        return self._hessian_flat(q, layout) if layout else _EMPTY
 
     def _probe_hessian_layout(self):
         """Which reading of the kinematic Hessian matches the closed-form gradient at a
