@@ -14,6 +14,10 @@
   (``robolab_ros`` at commit ``BASELINE``, loaded from git into private modules),
   measured in the same run: the ``x faster`` column is baseline median / median. Without
   git the column reads n/a.
+- The kernels' start-up cost (:mod:`robolab_ros.control.endpoint_kernels`, numba): import
+  + compile (or cache load) + warm-up at the first controller's construction, in a fresh
+  process, with numba's cache in place and with an empty one (``NUMBA_CACHE_DIR`` a new
+  folder: what a fresh clone pays once).
 - The running graph (``test/endpoint_graph.py``: plant + endpoint controller as processes,
   real time, no lockstep): how many control ticks per second of sim time reach the plant's
   500 Hz ``/joint_states``, the gaps between ticks, in joint mode (pose only) and in the
@@ -368,6 +372,45 @@ def compute_tables(repeat=2000):
     return tables
 
 
+_STARTUP = """
+import json, time
+t0 = time.perf_counter()
+import numba
+t1 = time.perf_counter()
+from robolab_ros.control import endpoint_control
+t2 = time.perf_counter()
+endpoint_control._kernels()
+t3 = time.perf_counter()
+print(json.dumps([t1 - t0, t2 - t1, t3 - t2]))
+"""
+
+
+def _startup(env):
+    """(numba import, endpoint_control import, kernels compile/load + warm-up) in s, in a
+    fresh interpreter."""
+    import json
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
+    out = subprocess.run([sys.executable, '-c', _STARTUP], cwd=root, env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def startup_table():
+    t = Table('Endpoint kernels: start-up cost in a fresh process (once, at the first '
+              'EndpointController; never on a tick)',
+              ['numba cache', 'import numba s', 'import endpoint_control s',
+               'kernels compile or load + warm-up s', 'total s'])
+    env = dict(os.environ, OPENBLAS_NUM_THREADS='1')
+    _startup(env)                            # the cache in place (written if it was not)
+    rows = [('in __pycache__ (every later start)', env)]
+    with tempfile.TemporaryDirectory() as empty:
+        rows.append(('empty (a fresh clone, once)', dict(env, NUMBA_CACHE_DIR=empty)))
+        for name, e in rows:
+            a, b, c = _startup(e)
+            t.rows.append([name, a, b, c, a + b + c])
+    return t
+
+
 def _graph_rate(sets, seconds):
     """Run the endpoint graph for ``seconds`` of wall time; (pose rate, js rate, gap p50,
     p99, max) in sim time."""
@@ -439,10 +482,11 @@ def graph_table(seconds):
 
 
 def run(repeat=2000, graph_seconds=6.0):
-    return compute_tables(repeat) + [graph_table(graph_seconds)]
+    return compute_tables(repeat) + [startup_table(), graph_table(graph_seconds)]
 
 
 if __name__ == '__main__':      # the compute tables alone: python -m bench.bench_endpoint
-    for table in compute_tables(int(sys.argv[1]) if len(sys.argv) > 1 else 2000):
+    for table in compute_tables(int(sys.argv[1]) if len(sys.argv) > 1 else 2000) + \
+            [startup_table()]:
         print()
         print(table.render())

@@ -172,6 +172,34 @@ def _dls_apply(d, U, Vt, x):
 
 
 @njit(cache=True)
+def _solve_spd(A, b):
+    """A^-1 b for a small symmetric positive definite A (N M N^T: as well conditioned as
+    M), by Cholesky A = L L^T; one division for the usual 1 x 1."""
+    k = b.size
+    x = np.empty(k)
+    if k == 1:
+        x[0] = b[0] / A[0, 0]
+        return x
+    L = np.zeros((k, k))
+    for i in range(k):
+        for j in range(i + 1):
+            acc = A[i, j]
+            for p in range(j):
+                acc -= L[i, p] * L[j, p]
+            L[i, j] = np.sqrt(acc) if i == j else acc / L[j, j]
+    for i in range(k):                         # L z = b
+        x[i] = b[i]
+        for p in range(i):
+            x[i] -= L[i, p] * x[p]
+        x[i] /= L[i, i]
+    for i in range(k - 1, -1, -1):             # L^T x = z
+        for p in range(i + 1, k):
+            x[i] -= L[p, i] * x[p]
+        x[i] /= L[i, i]
+    return x
+
+
+@njit(cache=True)
 def _rank(s):
     """Number of singular values above RANK_RCOND sigma_max (all of them when the smallest
     is above it)."""
@@ -311,7 +339,9 @@ def velocity_tick(J, T, T_ref, q, qd, ref_twist, F_r, F_m, hess, six, joint, sca
         return out
     qdot = _dls_apply(_dls_gains(s, lam), U, Vt, xdot)          # (3.9), (4.15)
     if task != TASK_NONE:                                # + (I - J^+ J) qd_N (5.1)
-        qdot_n = scal[NS_GAIN] * _null_space_direction(task, q, joint, J, U, s, Vt, hess)
+        qdot_n = _null_space_direction(task, q, joint, J, U, s, Vt, hess)
+        for c in range(n):
+            qdot_n[c] *= scal[NS_GAIN]                   # qd_N = k_N g(q)
         r = _rank(s)          # the exact projector: directions of the rank of J only
         for a in range(r):
             p = 0.0
@@ -339,7 +369,8 @@ def velocity_tick(J, T, T_ref, q, qd, ref_twist, F_r, F_m, hess, six, joint, sca
         for c in range(n):
             step = qdot[c] - qdot_prev[c]
             qdot[c] = qdot_prev[c] + (step / ratio if ratio > 1.0 else step)
-    out[VEL_QDOT:VEL_QDOT + n] = qdot
+    for c in range(n):
+        out[VEL_QDOT + c] = qdot[c]
     if position:        # the integrated command, within LEAD of q, inside the limits
         h = min(dt, scal[MAX_TICK])
         lead = scal[LEAD]
@@ -415,9 +446,9 @@ def torque_tick(J, T, T_ref, q, qd, ref_twist, ref_accel, jdq, F_r, F_m, M, tau_
             tau[c] += tau_dyn[c]
     # tau_N = M u, u = K_N g(q) - D_N qd, and its dynamic null-space part (6.12):
     # M N (N^T M N)^-1 N^T M u, N the rows of Vt_full beyond the rank of J
-    u = scal[NS_STIFFNESS] * _null_space_direction(task, q, joint, J, U, s, Vt, hess)
+    u = _null_space_direction(task, q, joint, J, U, s, Vt, hess)
     for c in range(n):
-        u[c] -= scal[NS_DAMPING] * qd[c]
+        u[c] = scal[NS_STIFFNESS] * u[c] - scal[NS_DAMPING] * qd[c]
     r0 = _rank(s)
     nk = n - r0
     if nk:
@@ -435,10 +466,7 @@ def torque_tick(J, T, T_ref, q, qd, ref_twist, ref_accel, jdq, F_r, F_m, M, tau_
                 y[a] += MN[r, a] * u[r]
                 for b in range(nk):
                     A[a, b] += Vt_full[r0 + a, r] * MN[r, b]
-        if nk == 1:                            # the usual case: one redundant DoF
-            x = y / A[0, 0]
-        else:
-            x = np.linalg.solve(A, y)
+        x = _solve_spd(A, y)                   # (N M N^T)^-1 N M u
         for r in range(n):
             for b in range(nk):
                 tau[r] += MN[r, b] * x[b]
@@ -455,7 +483,8 @@ def torque_tick(J, T, T_ref, q, qd, ref_twist, ref_accel, jdq, F_r, F_m, M, tau_
             for c in range(n):
                 tau[r] -= M[r, c] * over[c]
         limited |= JOINT_VELOCITY
-    out[12:12 + n] = tau
+    for c in range(n):
+        out[12 + c] = tau[c]
     out[o_end + 2] = limited
     return out
 
