@@ -1,8 +1,10 @@
 """Controller ticks (7-DoF iiwa): compute time per tick, its pieces, and the rate in the graph.
 
-- The endpoint-controller tick as the ``endpoint_controller`` node runs it per joint state:
-  ``model.fk`` + the trajectory sample + the F/T conversion (``frame_pose`` +
-  :func:`wrench_on_environment`) + :meth:`EndpointController.update`, for every law
+- The endpoint-controller tick as the ``endpoint_controller`` node runs it per joint state
+  (:meth:`EndpointLoop.update`): one kinematics pass (``model.endpoint_state``, with Jdot qd
+  for full dynamics; the baseline's ``model.fk``) + the trajectory sample + the F/T
+  conversion (the sensor frame's pose from that pass + :func:`wrench_on_environment`) +
+  :meth:`EndpointController.update` on that pass's T and J, for every law
   §3.4-§3.7 on every command interface, with the DLS inverse (4.15), a null-space task
   ((5.1) kinematic or (6.12) dynamic) and, for the torque laws, the dynamics. Target: median
   <= 100 us for every law, null-space task and dynamics (the PASS column).
@@ -151,11 +153,25 @@ class _EndpointTick:
         self.F_r = np.array([0.0, 0.0, -10.0, 0.0, 0.0, 0.0])
         self.f, self.m = np.array([0.0, 0.0, 8.0]), np.array([0.0, 0.01, 0.0])
         self.t = 0.0
+        # the loop of the baseline made FK, the sensor frame's FK and the law's own pass
+        self.one_pass = hasattr(model, '_placed_frame_pose')
+        self.full = interface == 'effort' and dynamics == 'full'
         self.tick()
 
     def tick(self):
         q, model = Q, self.model
         self.t = self.t + DT if self.t < 1.0 else 0.0
+        if self.one_pass:         # today's EndpointLoop.update: one kinematics pass reused
+            if self.full:
+                T, J, jdq = model.endpoint_state(q, QD)
+                kinematics = (T, J, None, jdq)
+            else:
+                T, J = model.endpoint_state(q)
+                kinematics = (T, J, None)
+            ref = self.traj.sample(self.t)
+            F_m = self.ec.wrench_on_environment(model._placed_frame_pose(q, self.frame),
+                                                T[:3, 3], self.f, self.m)
+            return self.ctrl.update(q, QD, DT, ref, self.F_r, F_m, kinematics)
         T = model.fk(q)
         ref = self.traj.sample(self.t)
         F_m = self.ec.wrench_on_environment(model.frame_pose(q, self.frame), T[:3, 3],
@@ -166,17 +182,17 @@ class _EndpointTick:
 def _pieces(lib, model, mode, interface, dynamics, task, repeat):
     """Median and p99 (us) of the pieces of one tick of the current code, timed alone."""
     import pinocchio as pin
-    from robolab_ros.manipulator.inverses import full_svd, thin_svd
     ec = lib.endpoint_control
     tick = _EndpointTick(lib, model, mode, interface, dynamics, task)
-    ctrl = tick.ctrl
+    ctrl, k = tick.ctrl, tick.ctrl._kernels
     torque = interface == 'effort'
     full = torque and dynamics == 'full'
-    T, J = model.endpoint_state(Q)
-    svd = thin_svd(J)
+    T, J, jdq = model.endpoint_state(Q, QD)
+    kin = (T, J, None, jdq) if full else (T, J, None)
     M = model.mass_matrix(Q)
     ref = tick.traj.sample(0.5)
     fid, LWA = model.tip_frame_id, pin.LOCAL_WORLD_ALIGNED
+    hess = model._kinematic_hessian_flat(Q) if task == 'manipulability' else np.zeros(0)
     pieces = [
         ('pinocchio bare FK + frame Jacobian (the floor)',
          lambda: (pin.computeFrameJacobian(model.model, model.data, Q, fid, LWA),
@@ -187,29 +203,32 @@ def _pieces(lib, model, mode, interface, dynamics, task, repeat):
     if torque:
         dyn = {'none': lambda: model.mass_matrix(Q),
                'gravity': lambda: (model.mass_matrix(Q), model.gravity(Q)),
-               'full': lambda: (model.mass_matrix(Q), model.rnea(Q, QD, QD))}[dynamics]
+               'full': lambda: (model.mass_matrix(Q), model.nonlinear_effects(Q, QD))}[dynamics]
         pieces.append(('dynamics terms: M(q)' + {'none': '', 'gravity': ' + G(q)',
-                                                 'full': ' + RNEA'}[dynamics], dyn))
-        pieces.append(('full SVD of J (LAPACK gesdd)', lambda: full_svd(J)))
-        if full:
-            pieces.append(('DLS (4.13) of the reference acceleration, on that SVD',
-                           lambda: ec.dls_acceleration(J, ref.accel, svd=svd)))
-        pieces.append(('dynamic null space (6.12), M N (N^T M N)^-1 N^T tau_N',
-                       lambda: ec.dynamic_null_space_torque(J, M, QD, svd=full_svd(J))))
+                                                 'full': ' + C(q, qd) qd + G(q)'}[dynamics],
+                       dyn))
+    if task == 'manipulability':
+        pieces.append(("pinocchio's kinematic Hessian (manipulability task)",
+                       lambda: model._kinematic_hessian_flat(Q)))
+    if torque:
+        tau_dyn = model.nonlinear_effects(Q, QD) if full else model.gravity(Q)
+        law = ('torque law kernel (SVD, (3.10)/(3.13), DLS of xdd_r, (6.12), brake)',
+               lambda: k.torque_tick(J, T, ref.T, Q, QD, ref.twist, ref.accel, jdq, tick.F_r,
+                                     tick.F_r, M, tau_dyn, hess, ctrl._six, ctrl._joint,
+                                     ctrl._scal, ctrl._task, ctrl._force, ctrl._dyn))
     else:
-        pieces.append(('thin SVD of J (LAPACK gesdd)', lambda: thin_svd(J)))
-        pieces.append(('DLS (4.15) + projector (5.1), on that SVD',
-                       lambda: ec.dls_with_null_space(J, ref.twist, QD, svd=svd)))
-    if task != 'none':
-        pieces.append((f'null-space task {task}: g(q)',
-                       lambda: ctrl._null_space_direction(Q, J, svd)))
+        law = ('velocity law kernel (SVD, (3.8)/(3.16), (4.15), (5.1), limits)',
+               lambda: k.velocity_tick(J, T, ref.T, Q, QD, ref.twist, tick.F_r, tick.F_r, hess,
+                                       ctrl._six, ctrl._joint, ctrl._scal, ctrl._task,
+                                       ctrl._force, ctrl._position, QD, Q, DT))
     pieces += [
-        ('node side: fk + trajectory sample + F/T wrench (frame_pose + conversion)',
-         lambda: (model.fk(Q), tick.traj.sample(0.5),
-                  ec.wrench_on_environment(model.frame_pose(Q, tick.frame), T[:3, 3],
+        law,
+        ('node side: trajectory sample + F/T wrench (sensor frame pose + conversion)',
+         lambda: (tick.traj.sample(0.5),
+                  ec.wrench_on_environment(model._placed_frame_pose(Q, tick.frame), T[:3, 3],
                                            tick.f, tick.m))),
-        ('EndpointController.update alone', lambda: ctrl.update(Q, QD, DT, ref, tick.F_r,
-                                                                tick.F_r)),
+        ('EndpointController.update alone (on the kinematics pass)',
+         lambda: ctrl.update(Q, QD, DT, ref, tick.F_r, tick.F_r, kin)),
     ]
     return [(name, *time_us(fn, repeat)) for name, fn in pieces]
 
@@ -260,8 +279,8 @@ def endpoint_tables(repeat, base):
         out = time_interleaved(fns, [reps, max(reps // 4, 200)])
         return out[0][0], out[0][1], out[1][0] if base is not None else None
 
-    laws = Table(f'Endpoint-controller tick per law (node work per joint state: fk + '
-                 f'trajectory sample + F/T wrench + update), posture null space, full '
+    laws = Table(f'Endpoint-controller tick per law (node work per joint state: kinematics '
+                 f'pass + trajectory sample + F/T wrench + update), posture null space, full '
                  f'dynamics for effort; target median <= {ENDPOINT_TARGET_US:.0f} us',
                  ['law', 'median us', 'p99 us', 'baseline median us', 'x faster',
                   'bare pinocchio FK+J us', 'x floor', 'verdict'])

@@ -672,12 +672,13 @@ class EndpointController:
         wrench_meas : array_like (6,), optional
             F_m: the measured wrench the endpoint exerts (see
             :func:`wrench_on_environment`); default zero (no sensor reading yet).
-        kinematics : tuple (T, J, (U, s, Vt)), optional
+        kinematics : tuple (T, J, (U, s, Vt)) or (T, J, (U, s, Vt), jdot_qd), optional
             The endpoint pose, Jacobian and its thin SVD at ``q``, when the caller has them
             already (the loop's joint-torque wrench estimate (4.9) needs the same), so the
             tick does not compute them twice (the SVD may be None; the kernel makes its own,
-            the full one). Not used with ``dynamics='full'`` in the torque laws (they need
-            Jdot qd from their own kinematics pass).
+            the full one). The torque laws with ``dynamics='full'`` use it only with the
+            fourth item, Jdot qd at (q, qd) (:meth:`RobotModel.endpoint_state` with qd), and
+            otherwise make their own kinematics pass.
 
         Returns
         -------
@@ -699,10 +700,11 @@ class EndpointController:
         if F_r.shape != (6,) or F_m.shape != (6,):
             _wrenches(wrench_ref, wrench_meas)                   # raises, naming the wrench
         m = self.model
-        if self._full:
+        if kinematics is not None and (not self._full or len(kinematics) > 3):
+            T, J, jdq = kinematics[0], kinematics[1], \
+                (kinematics[3] if self._full else _ZERO6)
+        elif self._full:
             T, J, jdq = m._endpoint_state(q, qd)
-        elif kinematics is not None:
-            T, J, jdq = kinematics[0], kinematics[1], _ZERO6
         else:
             (T, J), jdq = m._endpoint_state(q, None), _ZERO6
         hess = m._kinematic_hessian_flat(q) if self._manip else _EMPTY

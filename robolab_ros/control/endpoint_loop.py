@@ -114,6 +114,9 @@ class EndpointLoop:
         self.params = params
         self.wrench_timeout = float(wrench_timeout)
         self.ctrl = EndpointController(model, params)
+        # the torque laws with full dynamics need Jdot qd from the tick's kinematics pass
+        self._full = params.interface == 'effort' and params.dynamics == 'full' and \
+            params.mode != 'joint'
         self._hold_ctrl = EndpointController(model, replace(params, mode='endpoint_position'))
         self.last_t = None                 # stamp (s) of the latest state acted on
         self.q = None                      # its joint positions
@@ -230,7 +233,8 @@ class EndpointLoop:
         stamp, frame, f, m = self._ft
         if t - stamp > self.wrench_timeout:
             return None
-        return wrench_on_environment(self.model.frame_pose(q, frame), T[:3, 3], f, m)
+        # the sensor frame from the placements of this tick's kinematics pass at q
+        return wrench_on_environment(self.model._placed_frame_pose(q, frame), T[:3, 3], f, m)
 
     def update(self, t, q, qd, effort=None, dt=None):
         """One tick on the state stamped ``t`` s; None for a state not newer than the last.
@@ -243,16 +247,19 @@ class EndpointLoop:
         when not the one since the last state (after a gap, :meth:`pause`)."""
         if self.last_t is not None and t <= self.last_t:
             return None
-        kinematics = None
+        # one kinematics pass at q for the tick: the pose (and the sensor frame's, below),
+        # and the J (and Jdot qd) the law's tick reuses
+        if self._full:
+            T, J, jdq = self.model.endpoint_state(q, qd)
+        else:
+            (T, J), jdq = self.model.endpoint_state(q), None
+        svd = None
         if self._from_torques and effort is not None:
-            T, J = self.model.endpoint_state(q)
             svd = thin_svd(J)
             est = endpoint_wrench_from_torques(self.model, q, effort, qd, dls=self.params.dls,
                                                J=J, svd=svd)                   # (4.9)
             self._estimate = (t, est.wrench)
-            kinematics = (T, J, svd)        # the law's tick reuses them at the same q
-        else:
-            T = self.model.fk(q)
+        kinematics = (T, J, svd) if jdq is None else (T, J, svd, jdq)
         if self.last_t is None:
             dt = None
         elif dt is None:

@@ -120,6 +120,7 @@ class RobotModel:
         self._crba_full = self._crba_fills_both_triangles()
         self._hessian_layout = None             # probed on first use, see _read_hessian
         self._frame_ids = {}
+        self._placed = {}                       # frame id -> on the endpoint's chain
         self._joint_frame_ids = [model.getFrameId(n, pin.FrameType.JOINT)
                                  for n in self.joint_names]
 
@@ -258,6 +259,20 @@ class RobotModel:
         fid = self.frame_id(frame_name)
         q = self._vec('q', q)
         pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+
+    def _placed_frame_pose(self, q, frame_name):
+        """:meth:`frame_pose` at a checked q right after :meth:`endpoint_state` at the same
+        q: from the joint placements that pass left, without forward kinematics of its own,
+        when the frame hangs on a joint of the endpoint's chain (the joints that pass
+        places); otherwise :meth:`frame_pose`."""
+        fid = self.frame_id(frame_name)
+        placed = self._placed.get(fid)
+        if placed is None:
+            chain = self.model.supports[self.model.frames[self.tip_frame_id].parentJoint]
+            placed = self._placed[fid] = self.model.frames[fid].parentJoint in list(chain)
+        if not placed:
+            return self.frame_pose(q, frame_name)
         return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
 
     def jacobian(self, q):
