@@ -315,10 +315,10 @@ class VehiclePlant(WheeledPlant):
         try:
             x, y, h = conversions.path_arrays(msg)
             self.plan = path_from_poses(x, y, h)
-        except InputError as exc:   # one line a second per kind of mistake
+        except InputError as exc:   # one line a second for bad plans, whatever the field
             self.diag.add('ignored plans')
             self.plan_rejections(self.get_logger().warn,
-                                 f'ignored /plan for the lead vehicle: {exc}')
+                                 f'ignored /plan for the lead vehicle: {exc}', kind='/plan')
             return
         self.tracker = PathTracker(self.plan, search_ahead=2.0)
         self.tracker.reset(None)

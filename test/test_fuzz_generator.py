@@ -145,6 +145,16 @@ def test_kind_throttle_one_line_a_second_per_kind():
     assert '(499 more of this kind in the last 1.0 s)' in lines[-1] or \
         '(499 more of this kind in the last 1.0 s)' in lines[-2]
     assert kind_of('x = -1.5e+300 m at 3') == 'x = # m at #'
+    # errors that name the field (a bad /plan: every pose and coordinate its own text) are
+    # grouped by the kind the caller gives: one line a second for the topic, not per field
+    lines, now[0] = [], 10.0
+    for i in range(700):                     # 7 fields x 100 messages in 1 s
+        now[0] = 10.0 + i / 700
+        t(lines.append, f'rejected /plan: poses[{i % 7}].pose.position.{"xyz"[i % 3]} is nan',
+          kind='/plan')
+    now[0] = 11.1
+    t(lines.append, 'rejected /plan: poses[0].pose.orientation is not unit', kind='/plan')
+    assert len(lines) == 2 and lines[1].endswith('(699 more of this kind in the last 1.1 s)')
 
 
 def test_checked_path_arrays_refuse_what_has_no_heading():

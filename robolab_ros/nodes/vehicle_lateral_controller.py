@@ -284,7 +284,7 @@ class VehicleLateralController(Node):
                                    tw.linear.y, tw.angular.z)
         except InputError as exc:   # the last odometry taken stays; one line a second a kind
             self.diag.add('dropped /odom')
-            self.rejections(self.get_logger().warn, f'dropped /odom: {exc}')
+            self.rejections(self.get_logger().warn, f'dropped /odom: {exc}', kind='/odom')
             return
         self.odom_frame = frame or self.odom_frame
 
@@ -297,7 +297,7 @@ class VehicleLateralController(Node):
             path = path_from_poses(*conversions.path_arrays(msg, checked=True))
         except InputError as exc:
             self.rejections(self.get_logger().error, f'rejected /plan ({len(msg.poses)} '
-                            f'poses): {exc}; keeping the last plan')
+                            f'poses): {exc}; keeping the last plan', kind='/plan')
             return
         self.loop.set_path(path)
         self.get_logger().info(f'new /plan: {len(msg.poses)} poses, {path.length:.2f} m')

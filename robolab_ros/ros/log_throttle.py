@@ -43,9 +43,12 @@ class KindThrottle:
         self.max_kinds = max_kinds
         self._kinds = {}     # kind -> [wall s of the last line, lines not logged since]
 
-    def __call__(self, log_fn, text):
+    def __call__(self, log_fn, text, kind=None):
+        """``kind`` (default: :func:`kind_of` the text) groups the lines throttled together:
+        a caller whose errors name the field (``poses[3].pose.position.y``) passes a coarser
+        one, so a flood of bad messages gives one line a second, not one per field."""
         now = self.clock()
-        kind = kind_of(text)
+        kind = kind_of(text) if kind is None else kind
         entry = self._kinds.get(kind)
         if entry is not None and now - entry[0] < self.period:
             entry[1] += 1
