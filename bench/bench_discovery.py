@@ -4,12 +4,18 @@ A publisher process sends a 7-joint JointState at 500 Hz (as the plant sends
 ``/joint_states``); then, 20 times, a new subscriber process creates its node, subscribes and
 takes the time to its first message (``test/discovery_probe.py``). Separate processes, each
 configuration on its own ROS domain, under both ``ROS_AUTOMATIC_DISCOVERY_RANGE`` values and
-three participant set-ups:
+four participant set-ups, measured interleaved (one graph per set-up, all running, the new
+subscribers alternating between them: ``measure_interleaved``):
 
 - Fast DDS defaults (no profile file);
 - faster initial announcements only (10 x 50 ms), the tweak tried first (DESIGN.md);
-- the project's profile, ``config/fastdds_discovery.xml`` (what the launcher, ``robolab run``
-  and the bag tools apply by default, :mod:`robolab_ros.dds`).
+- the project's profile alone, shared memory on (how robolab ran until 2026-12-18);
+- the project's set-up: ``config/fastdds_discovery.xml`` and ``FASTDDS_BUILTIN_TRANSPORTS``
+  (:data:`robolab_ros.dds.TRANSPORTS`), what the launcher, ``robolab run`` and the bag tools
+  give their processes (:mod:`robolab_ros.dds`): UDP only, with 2 MiB socket buffers. Under
+  SUBNET that removes the shared-memory port check (a 333 ms sleep) and the dropped bursts of
+  endpoint data (repaired after 1 s), see dds.py; under LOCALHOST rmw_fastrtps sets the
+  transports itself and the two rows measure the same set-up.
 
 "crowd" is the number of other participants (idle nodes) on the domain, started before the
 publisher: a graph has 5-8 processes, so the publisher and the new subscriber do not get the
@@ -39,6 +45,7 @@ RANGES = ('SUBNET', 'LOCALHOST')
 TRIALS = 20
 CROWDS = (0, 6)
 SUB_TIMEOUT_S = 10.0
+PROJECT = (dds.profile_path(), dds.TRANSPORTS)  # what robolab_ros.dds.apply_profile gives
 
 ANNOUNCEMENTS_ONLY = """<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -60,12 +67,17 @@ ANNOUNCEMENTS_ONLY = """<?xml version="1.0" encoding="UTF-8" ?>
 """
 
 
-def _env(domain, discovery_range, profile):
+def _env(domain, discovery_range, setup):
+    """``setup``: a profiles file (or None: Fast DDS defaults), or (file, transports): the
+    file and a ``FASTDDS_BUILTIN_TRANSPORTS`` value."""
+    profile, transports = setup if isinstance(setup, tuple) else (setup, None)
     env = graph_env(domain, discovery_range)
-    for name in dds.PROFILE_ENV_VARS:
+    for name in (*dds.PROFILE_ENV_VARS, dds.TRANSPORTS_ENV):
         env.pop(name, None)
     if profile:
         dds.set_profile(env, profile)
+    if transports:
+        env[dds.TRANSPORTS_ENV] = transports
     return env
 
 
@@ -90,39 +102,64 @@ def _wait_ready(proc, timeout=30.0):
     return False
 
 
+def _graph(discovery_range, profile, crowd, rate):
+    """A domain of its own with ``crowd`` idle participants, then the publisher: (env, procs)."""
+    env = _env(reserve_domain_id(), discovery_range, profile)
+    procs = []
+    for _ in range(crowd):
+        procs.append(_start(['idle'], env))
+        _wait_ready(procs[-1])
+    procs.append(_start(['pub', '/probe', '--rate', str(rate)], env))
+    _wait_ready(procs[-1])
+    return env, procs
+
+
+def _trial(env):
+    sub = subprocess.run([sys.executable, str(PROBE), 'sub', '/probe', '--timeout',
+                          str(SUB_TIMEOUT_S)], env=env, capture_output=True, text=True,
+                         timeout=SUB_TIMEOUT_S + 60)
+    lines = [ln for ln in sub.stdout.splitlines() if ln.startswith('{')]
+    return (json.loads(lines[-1]) if lines else
+            {'delay': None, 'setup': None, 'after_setup': None})
+
+
+def measure_interleaved(discovery_range, profiles, trials=TRIALS, crowd=0, rate=500.0,
+                        gap=0.2):
+    """A/B on a shared machine: one graph per profile (each on its own domain, all running
+    at once), and the new subscribers alternate between them trial by trial, so a change of
+    load during the run falls on every profile alike. Returns one list of ``trials``
+    timings (dicts of seconds, see ``discovery_probe.py``) per profile, in order.
+    """
+    graphs = []
+    try:
+        for profile in profiles:
+            graphs.append(_graph(discovery_range, profile, crowd, rate))
+        time.sleep(1.0)
+        results = [[] for _ in profiles]
+        for _ in range(trials):
+            for (env, _procs), out in zip(graphs, results):
+                out.append(_trial(env))
+                time.sleep(gap)
+        return results
+    finally:
+        for _env_, procs in graphs:
+            for p in reversed(procs):
+                _stop(p)
+
+
 def measure(discovery_range, profile, trials=TRIALS, crowd=0, rate=500.0, gap=0.2):
     """``trials`` new subscribers' timings (dicts of seconds, see ``discovery_probe.py``).
 
     Parameters
     ----------
     discovery_range : {'SUBNET', 'LOCALHOST'}
-    profile : str or Path or None
-        Fast DDS XML profiles file every process uses; None = Fast DDS defaults.
+    profile : str or Path or None or tuple
+        Fast DDS XML profiles file every process uses (None = Fast DDS defaults), or
+        (file, ``FASTDDS_BUILTIN_TRANSPORTS`` value); :data:`PROJECT` is robolab's set-up.
     crowd : int
         Idle participants started on the domain before the publisher.
     """
-    env = _env(reserve_domain_id(), discovery_range, profile)
-    procs = []
-    try:
-        for _ in range(crowd):
-            procs.append(_start(['idle'], env))
-            _wait_ready(procs[-1])
-        procs.append(_start(['pub', '/probe', '--rate', str(rate)], env))
-        _wait_ready(procs[-1])
-        time.sleep(1.0)
-        results = []
-        for _ in range(trials):
-            sub = subprocess.run([sys.executable, str(PROBE), 'sub', '/probe', '--timeout',
-                                  str(SUB_TIMEOUT_S)], env=env, capture_output=True, text=True,
-                                 timeout=SUB_TIMEOUT_S + 60)
-            lines = [ln for ln in sub.stdout.splitlines() if ln.startswith('{')]
-            results.append(json.loads(lines[-1]) if lines else
-                           {'delay': None, 'setup': None, 'after_setup': None})
-            time.sleep(gap)
-        return results
-    finally:
-        for p in reversed(procs):
-            _stop(p)
+    return measure_interleaved(discovery_range, [profile], trials, crowd, rate, gap)[0]
 
 
 def percentiles_ms(values, qs=(50, 95, 100)):
@@ -140,16 +177,18 @@ def run():
         announcements.write_text(ANNOUNCEMENTS_ONLY)
         profiles = (('Fast DDS defaults', None),
                     ('initial announcements 10 x 50 ms', announcements),
-                    (f'config/{dds.PROFILE_NAME}', dds.profile_path()))
+                    ('profile alone (shared memory on)', dds.profile_path()),
+                    (f'config/{dds.PROFILE_NAME} + UDPv4 transports', PROJECT))
         table = Table(f'DDS discovery: new subscriber node -> first message from a running '
-                      f'500 Hz publisher ({TRIALS} trials each, separate processes, load '
-                      f'average {load:.1f} at the start)',
+                      f'500 Hz publisher ({TRIALS} trials each, interleaved, separate '
+                      f'processes, load average {load:.1f} at the start)',
                       ['discovery range', 'profile', 'crowd', 'p50 ms', 'p95 ms', 'max ms',
                        'set-up p50 ms', 'after set-up p95 ms', 'no message in 10 s'])
         for discovery_range in RANGES:
-            for label, path in profiles:
-                for crowd in CROWDS:
-                    res = measure(discovery_range, path, crowd=crowd)
+            for crowd in CROWDS:
+                rows = measure_interleaved(discovery_range, [path for _, path in profiles],
+                                           crowd=crowd)
+                for (label, _path), res in zip(profiles, rows):
                     p50, p95, worst = percentiles_ms([r['delay'] for r in res])
                     setup = percentiles_ms([r['setup'] for r in res], (50,))[0]
                     after = percentiles_ms([r['after_setup'] for r in res], (95,))[0]

@@ -21,6 +21,12 @@
   More initial announcements (10 x 50 ms instead of 5 x 100 ms) cover the other case: a
   participant that starts at the same moment and was not yet receiving when the new one
   announced itself.
+
+  With this profile robolab also sets FASTDDS_BUILTIN_TRANSPORTS=UDPv4?sockets_size=1048576
+  (robolab_ros/dds.py, where the why is): under SUBNET no shared memory (its port health
+  check can hold a new participant's sends for 333 ms) and larger socket buffers (the burst
+  of endpoint data a new participant is sent overflowed the default ones). A process started
+  outside robolab needs both variables exported.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

@@ -10,8 +10,38 @@ Two names: Fast DDS 2.14, the one Jazzy's rmw_fastrtps (and the PyPI wheels) use
 under either name is used under both, so a ``FASTDDS_DEFAULT_PROFILES_FILE`` set for Fast DDS 3
 is not silently ignored here.
 
-No rclpy here: Fast DDS reads the variable when the first participant of a process is created
-(rclpy's first node), so :func:`apply_profile` must run before that, and setting it in a
+With the project's profile, ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4?sockets_size=1048576`` too
+(unless already set): Fast DDS's own transports become UDP only, with 1 MiB socket buffers
+(2 MiB as Linux counts them; ``net.core.rmem_max`` caps it), instead of shared memory + UDP
+with the system's 208 KiB. Fast DDS uses its own transports only where rmw_fastrtps leaves them
+alone: under ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (and SYSTEM_DEFAULT); under LOCALHOST
+rmw_fastrtps sets shared memory + UDP itself and the variable changes nothing. Measured
+(bench/bench_discovery.py, README "DDS set-up"), both for a new subscriber's first message
+from a running publisher under SUBNET:
+
+- no shared memory: the first send to another process's shared-memory port runs Fast DDS's
+  port health check (SharedMemGlobal::Port::healthy_check), which sleeps a whole
+  ``port_wait_timeout_ms`` (``healthy_check_timeout_ms / 3``, 333 ms by default, fixed by
+  whichever process created the port's segment in /dev/shm) whenever a waiting listener of
+  the port has not woken since the last check. The new participant does that from its
+  discovery thread, holding the lock all its sends take: nothing of it went out for 333 ms
+  (captured on the wire; strace shows the sleep) and its first message came after 0.45-0.6 s
+  instead of 0.13-0.3 s, in 5-10 % of the trials. UDP has no such check. Same-host data
+  then goes over UDP loopback: for a 500 Hz JointState 0-0.3 % of a core more in the
+  publisher, 0-0.8 % in the subscriber (two runs); idle participants cost the same.
+- larger socket buffers: a new participant is sent the endpoint data of every running
+  participant at once, one datagram per endpoint. With six others on the domain that burst
+  overflowed the default receive buffer of its discovery socket (the kernel's UDP
+  RcvbufErrors rose by hundreds a run), and what was lost waited for Fast DDS's fixed 1 s
+  endpoint-discovery heartbeat: first message after 1.13 s in 3-10 % of the trials.
+
+An XML ``<builtinTransports>`` in the profile would do the same under SUBNET, but Fast DDS 2.14
+turns it into user transports, which rmw_fastrtps keeps under LOCALHOST next to its own: two
+UDP transports there, and idle CPU per participant went from 0.60 to 1.07 % of a core. So the
+variable, which only Fast DDS's own transport set-up reads.
+
+No rclpy here: Fast DDS reads the variables when the first participant of a process is created
+(rclpy's first node), so :func:`apply_profile` must run before that, and setting them in a
 child's environment is enough for a subprocess.
 """
 
@@ -22,6 +52,8 @@ PROFILE_ENV = 'FASTDDS_DEFAULT_PROFILES_FILE'  # Fast DDS 3
 LEGACY_PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'  # Fast DDS 2.x: what Jazzy reads
 PROFILE_ENV_VARS = (LEGACY_PROFILE_ENV, PROFILE_ENV)
 PROFILE_NAME = 'fastdds_discovery.xml'
+TRANSPORTS_ENV = 'FASTDDS_BUILTIN_TRANSPORTS'  # read by Fast DDS 2.14 and 3
+TRANSPORTS = 'UDPv4?sockets_size=1048576'
 
 
 def profile_path():
@@ -54,13 +86,18 @@ def set_profile(env, path):
 
 
 def apply_profile(env=None):
-    """Point ``env`` (default ``os.environ``) at the project's profile unless the user set one.
+    """Point ``env`` (default ``os.environ``) at the project's profile unless the user set one;
+    with the project's profile (given here or already set), also :data:`TRANSPORTS` unless
+    ``FASTDDS_BUILTIN_TRANSPORTS`` is set (a user's own profile file decides its transports).
 
     Returns ``env`` (changed in place), so ``apply_profile(dict(os.environ))`` builds a
     child's environment.
     """
     env = os.environ if env is None else env
-    path = user_profile(env) or profile_path()
+    ours = profile_path()
+    path = user_profile(env) or ours
     if path is not None:
         set_profile(env, path)
+        if ours and os.path.realpath(path) == os.path.realpath(ours):
+            env.setdefault(TRANSPORTS_ENV, TRANSPORTS)
     return env

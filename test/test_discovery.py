@@ -97,8 +97,11 @@ def test_profile_file_sets_fast_announcements():
 def test_apply_profile_sets_both_names_unless_the_user_chose_a_file():
     env = dds.apply_profile({})
     assert env[dds.LEGACY_PROFILE_ENV] == env[dds.PROFILE_ENV] == dds.profile_path()
+    assert env[dds.TRANSPORTS_ENV] == dds.TRANSPORTS
     mine = {dds.LEGACY_PROFILE_ENV: '/my/profile.xml'}
     assert dds.apply_profile(mine)[dds.PROFILE_ENV] == '/my/profile.xml'
+    assert dds.TRANSPORTS_ENV not in mine  # a user's profile decides its transports
+    assert dds.apply_profile({dds.TRANSPORTS_ENV: 'SHM'})[dds.TRANSPORTS_ENV] == 'SHM'
     # a Fast DDS 3 name alone is made to work with Jazzy's Fast DDS 2.14 too
     fastdds3 = dds.apply_profile({dds.PROFILE_ENV: '/my/v3.xml'})
     assert fastdds3[dds.LEGACY_PROFILE_ENV] == '/my/v3.xml'
@@ -157,6 +160,22 @@ def test_fast_dds_reads_the_profile_variable(tmp_path):
     finally:
         stop(pub)
     assert json.loads(sub.stdout.strip().splitlines()[-1])['delay'] is None
+
+
+def test_subnet_participant_uses_no_shared_memory():
+    """Under SUBNET robolab's DDS set-up keeps Fast DDS to UDP (FASTDDS_BUILTIN_TRANSPORTS,
+    robolab_ros/dds.py): a new participant's first send to another's shared-memory port can
+    sleep 333 ms in Fast DDS's port health check. A participant with shared memory on maps
+    its ports from /dev/shm (fastrtps_port<N>); this one must map none."""
+    env = graph_env('SUBNET')
+    idle = start(['python', PROBE, 'idle'], env)
+    try:
+        assert idle.stdout.readline().startswith('ready')
+        with open(f'/proc/{idle.pid}/maps') as f:
+            ports = sorted({ln.split()[-1] for ln in f if 'fastrtps_port' in ln})
+    finally:
+        stop(idle)
+    assert ports == [], ports
 
 
 # -- a new subscriber and a running publisher --------------------------------------------------
