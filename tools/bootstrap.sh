@@ -51,8 +51,9 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
   pip_quiet --upgrade pip
   pip_quiet -r requirements.txt
   pip_quiet --no-deps -e .
-  # numba compiles the endpoint controller's kernels into robolab_ros/control/__pycache__
-  # (about 10 s, once), so the first controller process loads them instead
-  "$VENV/bin/python" -c 'import robolab_ros.control.endpoint_kernels'
   echo "$want" > "$STAMP"
 fi
+# numba compiles the endpoint controller's kernels into robolab_ros/control/__pycache__
+# (about 10 s after a change of endpoint_kernels.py, else 0.5 s to load them), so the first
+# controller process of a run loads them instead of compiling
+"$VENV/bin/python" -c 'import robolab_ros.control.endpoint_kernels'
