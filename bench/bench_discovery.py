@@ -17,6 +17,11 @@ subscribers alternating between them: ``measure_interleaved``):
   endpoint data (repaired after 1 s), see dds.py; under LOCALHOST rmw_fastrtps sets the
   transports itself and the two rows measure the same set-up.
 
+``measure_zombies`` tests whether the zombie files SIGKILLed processes leave in /dev/shm slow
+that: rounds that leave a killed graph's files in place alternate with rounds that remove them
+(:func:`robolab_ros.dds.clean_shared_memory`) before the next graph on the same domain. They
+do not (README "DDS set-up"; dds.py has the cause of the LOCALHOST tail, a live listener).
+
 "crowd" is the number of other participants (idle nodes) on the domain, started before the
 publisher: a graph has 5-8 processes, so the publisher and the new subscriber do not get the
 first participant slots. "set-up" is the subscriber's own work from node creation until its
@@ -27,6 +32,7 @@ delivery.
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -160,6 +166,54 @@ def measure(discovery_range, profile, trials=TRIALS, crowd=0, rate=500.0, gap=0.
         Idle participants started on the domain before the publisher.
     """
     return measure_interleaved(discovery_range, [profile], trials, crowd, rate, gap)[0]
+
+
+def measure_zombies(discovery_range='LOCALHOST', crowd=6, rounds=4, trials=TRIALS,
+                    rate=500.0, gap=0.2, setup=PROJECT):
+    """Do zombie shared-memory files slow discovery? Issue 12's hypothesis, tested where
+    zombies would matter most: each round SIGKILLs a whole graph (``crowd`` idle participants
+    and the publisher) on one domain, which leaves its segments and ports in /dev/shm as
+    zombies (lock files nobody holds) under the very port numbers the next graph on that
+    domain takes; then a new graph on the same domain and ``trials`` new subscribers.
+    Rounds alternate: the zombies left in place, or removed first by
+    :func:`robolab_ros.dds.clean_shared_memory`.
+
+    Returns ``{'zombies': [...], 'clean': [...]}``: the timings of every trial of each kind
+    (dicts of seconds, see ``discovery_probe.py``), and ``'removed'``: how many files each
+    clean removed.
+    """
+    env = _env(reserve_domain_id(), discovery_range, setup)
+
+    def graph():
+        procs = []
+        for args in [['idle']] * crowd + [['pub', '/probe', '--rate', str(rate)]]:
+            procs.append(_start(args, env))
+            _wait_ready(procs[-1])
+        return procs
+
+    out = {'zombies': [], 'clean': [], 'removed': []}
+    for r in range(rounds):
+        victims = graph()
+        time.sleep(1.0)
+        for p in victims:
+            os.killpg(p.pid, signal.SIGKILL)
+        for p in victims:
+            p.wait()
+            p.stdout.close()
+        clean = r % 2 == 1
+        if clean:
+            time.sleep(dds.MIN_ZOMBIE_AGE_S)
+            out['removed'].append(len(dds.clean_shared_memory()))
+        procs = graph()
+        try:
+            time.sleep(1.0)
+            for _ in range(trials):
+                out['clean' if clean else 'zombies'].append(_trial(env))
+                time.sleep(gap)
+        finally:
+            for p in reversed(procs):
+                _stop(p)
+    return out
 
 
 def percentiles_ms(values, qs=(50, 95, 100)):

@@ -19,7 +19,7 @@ import importlib
 import os
 import sys
 
-from robolab_ros.dds import apply_profile
+from robolab_ros.dds import apply_profile, clean_shared_memory
 from robolab_ros.launch import GRAPHS
 from robolab_ros.nodes.registry import NODES, PLANNED_NODES
 
@@ -99,6 +99,16 @@ def _introspection(name):
 
 COMMANDS = {'launch': launch, 'run': run, 'bag': bag}
 COMMANDS.update({name: _introspection(name) for name in ('topic', 'node', 'param', 'doctor')})
+
+
+def doctor(argv):
+    if not {'-h', '--help'} & set(argv):  # zombie Fast DDS files of killed processes (dds.py)
+        removed = clean_shared_memory()
+        print(f'OK    /dev/shm: removed {len(removed)} zombie Fast DDS files', flush=True)
+    return _introspection('doctor')(argv)
+
+
+COMMANDS['doctor'] = doctor
 COMMANDS.update(report=report, plot=plot, view=view, tune=tune)
 COMMANDS['check-driver'] = check_driver
 

@@ -40,13 +40,31 @@ turns it into user transports, which rmw_fastrtps keeps under LOCALHOST next to 
 UDP transports there, and idle CPU per participant went from 0.60 to 1.07 % of a core. So the
 variable, which only Fast DDS's own transport set-up reads.
 
+Under LOCALHOST the shared-memory check stays (rmw_fastrtps's transports), and so does its
+stall: a new subscriber's first message after 0.45-0.6 s in 5-25 % of the trials. It does not
+come from the zombie files killed processes leave in /dev/shm (a lock file nobody holds; a
+SIGKILLed graph leaves ~10 files per participant): a run with them under the very port numbers the
+next graph takes was no slower than one after :func:`clean_shared_memory` (bench
+``measure_zombies``), and Fast DDS resets a zombie port itself on opening it (its lock is
+free). strace of slow trials: the 333 ms sleep followed the opening of a port whose lock a
+live participant of the graph held (8 sleeps in 30 trials, crowd 6: idle nodes' ports 7
+times, the publisher's once). Fast DDS's watchdog marks every waiting listener "verified"
+once a second (``last_verified_counter = counter``); the listener marks itself alive again
+only when a wait begins or ends, on a message or on its 333 ms timeout. A new process
+opening the port in between finds a listener not alive since the last check and sleeps
+333 ms. :func:`clean_shared_memory` is for the memory zombies hold (about 540 KiB of /dev/shm
+per participant segment, 52 KiB per port): ``robolab doctor`` runs it.
+
 No rclpy here: Fast DDS reads the variables when the first participant of a process is created
 (rclpy's first node), so :func:`apply_profile` must run before that, and setting them in a
 child's environment is enough for a subprocess.
 """
 
+import fcntl
 import os
+import re
 import sys
+import time
 
 PROFILE_ENV = 'FASTDDS_DEFAULT_PROFILES_FILE'  # Fast DDS 3
 LEGACY_PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'  # Fast DDS 2.x: what Jazzy reads
@@ -101,3 +119,90 @@ def apply_profile(env=None):
         if ours and os.path.realpath(path) == os.path.realpath(ours):
             env.setdefault(TRANSPORTS_ENV, TRANSPORTS)
     return env
+
+
+SHM_DIR = '/dev/shm'
+# Fast DDS's shared-memory files, named by its "domain" (fastrtps in 2.x, fastdds in 3): a
+# participant's data segment <d>_<16 hex> with its lock <d>_<16 hex>_el, held while the
+# participant lives; a port <d>_portN with its named mutex sem.<d>_portN_mutex and the locks
+# of its listeners, <d>_portN_el (one, ReadExclusive) or <d>_portN_sl (shared, ReadShared).
+_LOCK = re.compile(r'^((fastrtps|fastdds)_(port\d{1,5}|[0-9a-z]{16}))_(el|sl)$')
+# A lock file younger than this is left alone: Fast DDS creates one (open O_CREAT) and then
+# locks it (flock), two calls; between them it is unlocked, and removing it then would break
+# the process that is starting.
+MIN_ZOMBIE_AGE_S = 2.0
+
+
+def _lock_if_free(path, min_age_s=0.0):
+    """An fd holding an exclusive flock on ``path`` when no process holds a lock on it (the
+    owner of a Fast DDS lock file holds it until it exits; the kernel drops it when the owner
+    dies, SIGKILL included) and it is at least ``min_age_s`` old, else None: locked, new,
+    vanished or unreadable."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        young = time.time() - os.fstat(fd).st_mtime < min_age_s
+        if not young:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return fd
+    except OSError:
+        pass
+    os.close(fd)
+    return None
+
+
+def _remove(path, removed):
+    try:
+        os.remove(path)
+    except OSError:
+        return
+    removed.append(path)
+
+
+def clean_shared_memory(shm_dir=SHM_DIR, min_age_s=MIN_ZOMBIE_AGE_S):
+    """Remove the zombie Fast DDS files of ``shm_dir`` (default /dev/shm), as ``fastdds shm
+    clean`` does (Fast-DDS tools/fastdds/shm/clean.py), and nothing else.
+
+    A segment or port is a zombie when it has a lock file (``_el``/``_sl``) and no process
+    holds any of its lock files: whoever had it open was killed, or exited without closing
+    it. Then its lock files, the segment (the lock's name without the suffix) and, for a port,
+    its named mutex ``sem.<port>_mutex`` go. Left alone: anything a process holds a lock of
+    (a port with a live listener under either lock is live, unlike in the official tool,
+    which looks at each lock file alone), files without a lock file, other files, and lock
+    files younger than ``min_age_s`` (:data:`MIN_ZOMBIE_AGE_S`). The locks are held while
+    the files go, so a Fast DDS process starting meanwhile cannot take the port or segment
+    over half removed. Files that vanish, are locked or cannot be removed are skipped;
+    nothing raises.
+
+    Returns the paths removed (a list, possibly empty).
+    """
+    try:
+        names = os.listdir(shm_dir)
+    except OSError:
+        return []
+    locks = {}
+    for name in names:
+        m = _LOCK.match(name)
+        if m:
+            locks.setdefault(m.group(1), []).append(name)
+    removed = []
+    for base, names in sorted(locks.items()):
+        fds = []
+        try:
+            for name in sorted(names):
+                fd = _lock_if_free(os.path.join(shm_dir, name), min_age_s)
+                if fd is None:
+                    break
+                fds.append(fd)
+            else:
+                _remove(os.path.join(shm_dir, base), removed)
+                if '_port' in base:
+                    _remove(os.path.join(shm_dir, f'sem.{base}_mutex'), removed)
+                for name in sorted(names):
+                    _remove(os.path.join(shm_dir, name), removed)
+        finally:
+            for fd in fds:
+                os.close(fd)
+    return removed
