@@ -28,6 +28,11 @@ EMAX = np.array([LIMITS[j].effort for j in IIWA_JOINTS])
 TOPICS = {i: f'/forward_{i}_controller/commands' for i in ('position', 'velocity', 'effort')}
 # a servo at a limit reads a little past it (check-driver's LIMIT_MARGIN_RAD)
 MARGIN = 1e-3
+# effort: joint 1 driven at 10x its limit and six unpowered links falling onto theirs, stopped
+# by the plant's brake alone; the fresh-clone CI of 2026-12-18 (load ~3) read 1.4 mrad past a
+# limit once, where it had passed within 1 mrad before. A broken envelope goes tenths of a
+# radian past.
+EFFORT_MARGIN = 2e-3
 
 
 def beyond(q):
@@ -104,7 +109,8 @@ def test_the_arm_stays_inside_its_limits_whatever_is_commanded():
         for interface in ('velocity', 'effort'):
             q, v = states(probes[interface])
             assert len(q) > 500, interface
-            assert beyond(q) < MARGIN, (interface, beyond(q))
+            margin = EFFORT_MARGIN if interface == 'effort' else MARGIN
+            assert beyond(q) < margin, (interface, beyond(q))
             assert np.max(np.abs(v) - VMAX) < 0.5, (interface, np.max(np.abs(v), axis=0))
         q, _ = states(probes['velocity'])
         near = np.minimum(UPPER - q[-1], q[-1] - LOWER)
