@@ -598,9 +598,6 @@ class EndpointController:
         self._law = law
         self._force = law in (DIRECT_FORCE, FORCE_ADMITTANCE)
         self._full = law in (IMPEDANCE, DIRECT_FORCE) and params.dynamics == 'full'
-        self._force_idx = [i for i in range(6) if params.force_axes[i]]
-        self._force_gain = params.force_gain.tolist()
-        self._force_damping = params.force_damping.tolist()
         # the kernels' configuration arrays (endpoint_kernels' docstring)
         k = self._kernels
         self._six = np.array([params.kp, params.stiffness, params.damping, params.force_gain,
